@@ -1,0 +1,85 @@
+"""SE(3) augmentation as RVT: one random yaw about +Z through the bounds centre plus a translation,
+applied together to the cloud, the end-effector pose (proprioception) and the target waypoint.
+
+Draws whose target leaves the scene bounds are redrawn (up to `tries` times, then that sample is
+left unaugmented), so the label always stays inside the volume the heatmaps can express.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from racer_real.actor.render import Cube
+
+
+def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
+    """(B, 4) xyzw -> (B, 3, 3)."""
+    x, y, z, w = (q / q.norm(dim=-1, keepdim=True)).unbind(-1)
+    return torch.stack([
+        1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+        2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+        2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
+    ], -1).view(-1, 3, 3)
+
+
+def matrix_to_quat(R: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) -> (B, 4) xyzw with w >= 0; uses the largest of the four candidate denominators."""
+    m = R
+    t = torch.stack([1 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2], 1 - m[:, 0, 0] + m[:, 1, 1] - m[:, 2, 2],
+                     1 - m[:, 0, 0] - m[:, 1, 1] + m[:, 2, 2], 1 + m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]], -1)
+    cands = torch.stack([
+        torch.stack([t[:, 0], m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 2, 1] - m[:, 1, 2]], -1),
+        torch.stack([m[:, 0, 1] + m[:, 1, 0], t[:, 1], m[:, 1, 2] + m[:, 2, 1], m[:, 0, 2] - m[:, 2, 0]], -1),
+        torch.stack([m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1], t[:, 2], m[:, 1, 0] - m[:, 0, 1]], -1),
+        torch.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1], t[:, 3]], -1),
+    ], 1)  # (B, 4 candidates, 4)
+    best = t.argmax(-1)
+    q = cands[torch.arange(len(R)), best]
+    q = q / q.norm(dim=-1, keepdim=True)
+    return torch.where(q[:, 3:] < 0, -q, q)
+
+
+def yaw_matrix(yaw_rad: torch.Tensor) -> torch.Tensor:
+    c, s = torch.cos(yaw_rad), torch.sin(yaw_rad)
+    o, z = torch.ones_like(c), torch.zeros_like(c)
+    return torch.stack([c, -s, z, s, c, z, z, z, o], -1).view(-1, 3, 3)
+
+
+def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: torch.Tensor,
+                target_quat: torch.Tensor, cube: Cube, xyz_fraction: float, yaw_deg: float,
+                generator: torch.Generator, tries: int = 10):
+    """points (B, N, 3), X_BaseEE (B, 4, 4), target_position (B, 3), target_quat (B, 4) xyzw, all base frame.
+
+    Returns new tensors (inputs are not modified): points, X_BaseEE, target_position, target_quat.
+    """
+    B = points.shape[0]
+    size = (cube.upper - cube.lower).to(points)
+    center = ((cube.upper + cube.lower) / 2).to(points)
+    yaw = torch.zeros(B)
+    shift = torch.zeros(B, 3)
+    pending = torch.ones(B, dtype=torch.bool)
+    for _ in range(tries):
+        y = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(yaw_deg)
+        t = (torch.rand(B, 3, generator=generator) * 2 - 1) * xyz_fraction * size.cpu()
+        R = yaw_matrix(y)
+        p = torch.einsum("bij,bj->bi", R, target_position.cpu() - center.cpu()) + center.cpu() + t
+        ok = pending & cube.inside_bounds(p)
+        yaw = torch.where(ok, y, yaw)
+        shift = torch.where(ok[:, None], t, shift)
+        pending = pending & ~ok
+        if not pending.any():
+            break
+    R = yaw_matrix(yaw).to(points)  # (B, 3, 3); samples still pending keep the identity
+    shift = shift.to(points)
+
+    def move(p):  # (B, ..., 3) base-frame points
+        flat = p.reshape(B, -1, 3)
+        return (torch.einsum("bij,bnj->bni", R, flat - center) + center + shift[:, None]).reshape(p.shape)
+
+    X = X_BaseEE.clone()
+    X[:, :3, :3] = R @ X_BaseEE[:, :3, :3]
+    X[:, :3, 3] = move(X_BaseEE[:, :3, 3])
+    quat = matrix_to_quat(R @ quat_to_matrix(target_quat))
+    return move(points), X, move(target_position), quat

@@ -1,0 +1,134 @@
+"""`ActorConfig`: one frozen config for the RVT-style actor's model, inputs and training recipe.
+
+The YAML files under `training/` load into it (`load_actor_config`); the presets below are the
+one registry of model sizes, and every shipped YAML is checked against its preset in the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+from racer_real.config import load_yaml_file
+from racer_real.contracts import SceneBounds
+from racer_real.errors import ConfigError, closest_names
+
+#: Axis-aligned orthographic views the renderer knows (RVT's five, plus the ones RVT-2 uses).
+VIEW_NAMES = ("top", "front", "back", "left", "right")
+LANGUAGE_ENCODERS = ("minilm", "t5")
+OPTIMIZERS = ("adamw", "lamb")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrainConfig:
+    """The training recipe (RVT/RACER: LAMB, warm-up + cosine decay, SE(3) augmentation)."""
+
+    steps: int = 2000  # optimizer steps in total (resume continues up to this count)
+    batch_size: int = 8  # per process; the global batch is batch_size * world size under DDP
+    optimizer: str = "adamw"  # "adamw" or "lamb" (the paper's choice)
+    lr: float = 1e-3  # peak learning rate after warm-up
+    weight_decay: float = 1e-4
+    warmup_steps: int = 100  # linear warm-up from 0 to lr
+    min_lr_ratio: float = 0.01  # the cosine decays to lr * min_lr_ratio at the last step
+    grad_clip_norm: float = 1.0  # 0 turns clipping off
+    augment: bool = True  # SE(3) augmentation of cloud, proprioception and target together
+    augment_xyz_fraction: float = 0.125  # translation up to +/- this fraction of the bounds (RVT: 0.125)
+    augment_yaw_deg: float = 45.0  # rotation about +Z through the bounds centre up to +/- this (RVT: 45)
+    checkpoint_every: int = 500  # steps between checkpoints (one is always written at the end)
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.optimizer not in OPTIMIZERS:
+            raise ConfigError(f"unknown optimizer {self.optimizer!r}; {closest_names(self.optimizer, OPTIMIZERS)}")
+        if self.steps < 1 or self.batch_size < 1 or self.checkpoint_every < 1:
+            raise ConfigError("train.steps, train.batch_size and train.checkpoint_every must be >= 1")
+        if self.lr <= 0 or not 0 <= self.min_lr_ratio <= 1 or self.warmup_steps < 0:
+            raise ConfigError("train.lr must be > 0, train.min_lr_ratio in [0, 1], train.warmup_steps >= 0")
+        if not 0 <= self.augment_xyz_fraction < 0.5 or not 0 <= self.augment_yaw_deg <= 180:
+            raise ConfigError("train.augment_xyz_fraction must be in [0, 0.5) and augment_yaw_deg in [0, 180]")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ActorConfig:
+    """Model size, input rendering and language encoder of the actor, plus its training recipe."""
+
+    name: str = "tiny"
+    views: tuple[str, ...] = ("top", "front", "left")  # virtual orthographic cameras
+    image_size_px: int = 64  # square virtual images; also the translation voxel grid per axis
+    patch_size_px: int = 8  # ViT patch; image_size_px must be a multiple of it
+    width: int = 128  # transformer width (RVT: 512)
+    heads: int = 4
+    per_view_layers: int = 2  # attention within each view (RVT: 4)
+    joint_layers: int = 2  # attention across all views and the language tokens (RVT: 4)
+    mlp_ratio: float = 4.0
+    dropout: float = 0.0
+    decoder_channels: int = 16  # channels of the upsampling heatmap decoder (RVT: 64)
+    point_radius_px: int = 0  # splat each point over (2r+1)^2 pixels; needed when pixels are finer than voxels
+    rotation_bins: int = 72  # per Euler axis (RVT: 72, i.e. 5 degrees)
+    heatmap_sigma_px: float = 1.5  # Gaussian translation target (RVT: 1.5)
+    language_encoder: str = "minilm"  # "minilm" (packaged all-MiniLM-L6-v2) or "t5" (local checkpoint)
+    language_model_path: str = ""  # T5 only: local folder with config.json, weights and tokenizer
+    max_language_tokens: int = 77  # longer instructions are truncated (RVT: 77)
+    max_points: int = 8192  # clouds with more points are randomly subsampled
+    voxel_m: float = 0.01  # Open3D voxel size for the cloud
+    bounds_lower: tuple[float, float, float] = SceneBounds().lower
+    bounds_upper: tuple[float, float, float] = SceneBounds().upper
+    train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+
+    def __post_init__(self):
+        if not self.views or len(set(self.views)) != len(self.views):
+            raise ConfigError(f"views must be a non-empty list of distinct names, got {self.views}")
+        for v in self.views:
+            if v not in VIEW_NAMES:
+                raise ConfigError(f"unknown view {v!r}; {closest_names(v, VIEW_NAMES)}")
+        if self.image_size_px % self.patch_size_px:
+            raise ConfigError(f"image_size_px {self.image_size_px} must be a multiple of "
+                              f"patch_size_px {self.patch_size_px}")
+        if self.width % self.heads:
+            raise ConfigError(f"width {self.width} must be divisible by heads {self.heads}")
+        if self.language_encoder not in LANGUAGE_ENCODERS:
+            raise ConfigError(f"unknown language_encoder {self.language_encoder!r}; "
+                              f"{closest_names(self.language_encoder, LANGUAGE_ENCODERS)}")
+        if 360 % self.rotation_bins:
+            raise ConfigError(f"rotation_bins must divide 360, got {self.rotation_bins}")
+        if min(self.per_view_layers, self.joint_layers) < 0 or self.per_view_layers + self.joint_layers == 0:
+            raise ConfigError("per_view_layers and joint_layers must be >= 0 and not both 0")
+        if self.point_radius_px < 0 or self.max_points < 1 or self.voxel_m < 0:
+            raise ConfigError("point_radius_px and voxel_m must be >= 0, max_points >= 1")
+        SceneBounds(lower=self.bounds_lower, upper=self.bounds_upper)  # raises if inverted
+
+    @property
+    def bounds(self) -> SceneBounds:
+        return SceneBounds(lower=self.bounds_lower, upper=self.bounds_upper)
+
+    @property
+    def patches_per_side(self) -> int:
+        return self.image_size_px // self.patch_size_px
+
+
+PRESETS: dict[str, ActorConfig] = {
+    # Trains on 2 CPU cores: 3 views at 64 px (1.4 cm pixels over the 0.9 m cube), 2 + 2 layers.
+    "tiny": ActorConfig(
+        name="tiny", views=("top", "front", "left"), image_size_px=64, patch_size_px=8, width=128, heads=4,
+        per_view_layers=2, joint_layers=2, decoder_channels=16, point_radius_px=0, max_points=6000,
+        train=TrainConfig(steps=3000, batch_size=8, optimizer="adamw", lr=1e-3, warmup_steps=100)),
+    # RVT's MVT: 5 views of 220 px, patch 11, width 512, 4 + 4 layers, 8 heads, decoder 64 channels;
+    # RACER's recipe: LAMB, lr 1.5e-3, batch 48 (here per GPU: 6 x 8 GPUs).
+    "paper": ActorConfig(
+        name="paper", views=("top", "front", "back", "left", "right"), image_size_px=220, patch_size_px=11,
+        width=512, heads=8, per_view_layers=4, joint_layers=4, dropout=0.1, decoder_channels=64,
+        point_radius_px=1, max_points=16384, voxel_m=0.005,
+        train=TrainConfig(steps=100_000, batch_size=6, optimizer="lamb", lr=1.5e-3, warmup_steps=2000,
+                          weight_decay=1e-4, checkpoint_every=2000)),
+}
+
+
+def actor_preset(name: str) -> ActorConfig:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown actor preset {name!r}; {closest_names(name, list(PRESETS))}")
+    return PRESETS[name]
+
+
+def load_actor_config(path: str | os.PathLike, overrides: dict | None = None) -> ActorConfig:
+    """Load a `training/actor_*.yaml` recipe (unknown keys are errors that name the key)."""
+    return load_yaml_file(ActorConfig, path, overrides)

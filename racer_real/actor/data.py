@@ -1,0 +1,128 @@
+"""Training data of the actor: one `ActorSample` per keyframe, a torch Dataset and its batches."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from racer_real.actor.language import format_language
+from racer_real.contracts import Observation, SceneBounds, Waypoint
+from racer_real.errors import DatasetError
+from racer_real.perception import observation_to_cloud
+
+#: Transitions whose action the actor must not imitate: a perturbation's action is the injected
+#: mistake, and a catastrophic state has no action to learn (the supervisor asks for help there).
+SKIPPED_TRANSITIONS = ("perturbation", "catastrophic")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ActorSample:
+    """One keyframe: the cloud and arm state it was observed with, its language and the next waypoint."""
+
+    points: np.ndarray  # (N, 3) float32, base frame, metres, already cropped to the scene bounds
+    colors: np.ndarray  # (N, 3) float32 in 0..1
+    gripper_open: bool
+    gripper_width_m: float
+    X_BaseEE: np.ndarray  # (4, 4) end-effector pose
+    language: str  # already formatted with `format_language(goal, instruction)`
+    target: Waypoint
+
+    def __post_init__(self):
+        if self.points.ndim != 2 or self.points.shape[1] != 3 or self.colors.shape != self.points.shape:
+            raise DatasetError(f"sample needs points and colors of shape (N, 3), got {self.points.shape} "
+                               f"and {self.colors.shape}")
+        if len(self.points) == 0:
+            raise DatasetError("sample has an empty point cloud: check the depth image and the scene bounds")
+
+
+def sample_from_observation(observation: Observation, goal: str, instruction: str, target: Waypoint,
+                            bounds: SceneBounds, voxel_m: float) -> ActorSample:
+    cloud = observation_to_cloud(observation, bounds, voxel_m=voxel_m)
+    return ActorSample(points=cloud.points, colors=cloud.colors, gripper_open=observation.gripper_open,
+                       gripper_width_m=observation.gripper_width_m, X_BaseEE=np.asarray(observation.X_BaseEE),
+                       language=format_language(goal, instruction), target=target)
+
+
+def samples_from_episodes(episodes, bounds: SceneBounds, voxel_m: float, instruction_field: str = "rich",
+                          skip_transitions: tuple[str, ...] = SKIPPED_TRANSITIONS) -> list[ActorSample]:
+    """Episode-store episodes -> one sample per step that has an action to imitate.
+
+    `instruction_field` picks the label ("rich", "simple", "rich_no_failure_analysis", "heuristic");
+    a step where it is still empty (not annotated yet) falls back to its heuristic instruction.
+    """
+    samples = []
+    for episode in episodes:
+        for step in episode.steps:
+            if step.action is None or step.transition_type.value in skip_transitions:
+                continue
+            instruction = getattr(step.instructions, instruction_field) or step.instructions.heuristic
+            if not instruction:
+                raise DatasetError(f"episode {episode.episode_id or episode.task}: a step has no "
+                                   f"{instruction_field!r} nor heuristic instruction; run racer_real.annotate first")
+            samples.append(sample_from_observation(step.observation, episode.goal, instruction, step.action,
+                                                   bounds, voxel_m))
+    return samples
+
+
+@dataclasses.dataclass(kw_only=True)
+class ActorBatch:
+    """A padded batch; `valid` marks the real points. Targets are None at inference."""
+
+    points: torch.Tensor  # (B, N, 3) base frame
+    colors: torch.Tensor  # (B, N, 3)
+    valid: torch.Tensor  # (B, N) bool
+    gripper_open: torch.Tensor  # (B,) float 0/1
+    gripper_width_m: torch.Tensor  # (B,)
+    X_BaseEE: torch.Tensor  # (B, 4, 4)
+    texts: list[str]
+    target_position: torch.Tensor | None = None  # (B, 3)
+    target_quat: torch.Tensor | None = None  # (B, 4) xyzw
+    target_gripper_open: torch.Tensor | None = None  # (B,) long
+    target_ignore_collision: torch.Tensor | None = None  # (B,) long
+
+
+def collate(samples: list[ActorSample], max_points: int, generator: torch.Generator | None = None,
+            with_targets: bool = True) -> ActorBatch:
+    """Pad clouds to the largest one; clouds above `max_points` are subsampled (seeded by `generator`)."""
+    clouds = []
+    for s in samples:
+        pts, col = torch.from_numpy(np.ascontiguousarray(s.points, np.float32)), torch.from_numpy(
+            np.ascontiguousarray(s.colors, np.float32))
+        if len(pts) > max_points:
+            keep = torch.randperm(len(pts), generator=generator)[:max_points].sort().values
+            pts, col = pts[keep], col[keep]
+        clouds.append((pts, col))
+    B, N = len(samples), max(len(p) for p, _ in clouds)
+    points, colors = torch.zeros(B, N, 3), torch.zeros(B, N, 3)
+    valid = torch.zeros(B, N, dtype=torch.bool)
+    for i, (p, c) in enumerate(clouds):
+        points[i, : len(p)], colors[i, : len(p)], valid[i, : len(p)] = p, c, True
+    batch = ActorBatch(
+        points=points, colors=colors, valid=valid,
+        gripper_open=torch.tensor([float(s.gripper_open) for s in samples]),
+        gripper_width_m=torch.tensor([float(s.gripper_width_m) for s in samples]),
+        X_BaseEE=torch.from_numpy(np.stack([np.asarray(s.X_BaseEE, np.float32) for s in samples])),
+        texts=[s.language for s in samples])
+    if with_targets:
+        batch.target_position = torch.from_numpy(np.stack([s.target.position for s in samples]).astype(np.float32))
+        batch.target_quat = torch.from_numpy(np.stack([s.target.quat_xyzw for s in samples]).astype(np.float32))
+        batch.target_gripper_open = torch.tensor([int(s.target.gripper_open) for s in samples])
+        batch.target_ignore_collision = torch.tensor([int(s.target.ignore_collision) for s in samples])
+    return batch
+
+
+class ActorDataset(torch.utils.data.Dataset):
+    """A list of samples; each item is one `ActorSample` (batch them with `collate`)."""
+
+    def __init__(self, samples: list[ActorSample]):
+        if not samples:
+            raise DatasetError("the actor needs at least one training sample; is the episode store empty?")
+        self.samples = list(samples)
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, i: int) -> ActorSample:
+        return self.samples[i]

@@ -1,0 +1,94 @@
+"""Actor outputs <-> targets: heatmaps -> 3D point, Euler bins <-> quaternion, -> `Waypoint`.
+
+Translation: the views are axis-aligned and their pixel grids line up with the cube's voxel grid
+(render.py), so the log-probabilities of all views add up into a (S, S, S) score volume exactly,
+without sampling. The best voxel is refined to sub-voxel precision by a parabola through its
+neighbours on each axis (exact for the Gaussian targets the heatmaps are trained on).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+
+from racer_real.actor.render import Cube
+from racer_real.contracts import Waypoint
+
+EULER_SEQ = "xyz"  # extrinsic x-y-z as RVT (scipy lowercase)
+
+
+def quat_to_bins(quat_xyzw: np.ndarray, n_bins: int) -> np.ndarray:
+    """(B, 4) quaternions -> (B, 3) Euler bin indices; bin i covers [-180 + i*w, -180 + (i+1)*w) degrees."""
+    euler = Rotation.from_quat(np.asarray(quat_xyzw, dtype=float)).as_euler(EULER_SEQ, degrees=True)
+    width = 360 / n_bins
+    return np.clip(np.floor((euler + 180) / width), 0, n_bins - 1).astype(np.int64)
+
+
+def bins_to_quat(bins: np.ndarray, n_bins: int) -> np.ndarray:
+    """(B, 3) bin indices -> (B, 4) quaternions (x, y, z, w) of the bin centres, w >= 0."""
+    width = 360 / n_bins
+    euler = -180 + (np.asarray(bins, dtype=float) + 0.5) * width
+    q = Rotation.from_euler(EULER_SEQ, euler, degrees=True).as_quat()
+    return np.where(q[:, 3:] < 0, -q, q)
+
+
+def _view_axes(matrix: torch.Tensor) -> tuple[int, int, int, int]:
+    """Which cube axis (and sign) a view's image columns and rows run along."""
+    right, down = matrix[0], matrix[1]
+    i, j = int(right.abs().argmax()), int(down.abs().argmax())
+    return i, int(torch.sign(right[i])), j, int(torch.sign(down[j]))
+
+
+def score_volume(heatmap_logits: torch.Tensor, view_matrices: torch.Tensor) -> torch.Tensor:
+    """(B, V, S, S) heatmap logits -> (B, S, S, S) summed log-probabilities, indexed [x, y, z] voxel."""
+    B, V, S, _ = heatmap_logits.shape
+    logp = torch.log_softmax(heatmap_logits.flatten(2).float(), -1).view(B, V, S, S)
+    volume = torch.zeros(B, S, S, S, device=heatmap_logits.device)
+    for v in range(V):
+        i, s_i, j, s_j = _view_axes(view_matrices[v])
+        m = logp[:, v]  # (B, rows along axis j, cols along axis i)
+        if s_i < 0:
+            m = m.flip(-1)
+        if s_j < 0:
+            m = m.flip(-2)
+        if j > i:
+            m = m.transpose(-1, -2)  # (B, axis min(i, j), axis max(i, j))
+        k = 3 - i - j  # the viewing axis, along which this view says nothing
+        volume = volume + m.unsqueeze(1 + k)
+    return volume
+
+
+def decode_translation(heatmap_logits: torch.Tensor, view_matrices: torch.Tensor, cube: Cube) -> torch.Tensor:
+    """(B, V, S, S) logits -> (B, 3) positions in the base frame, metres."""
+    vol = score_volume(heatmap_logits, view_matrices)
+    B, S = vol.shape[0], vol.shape[1]
+    flat = vol.flatten(1).argmax(1)
+    idx = torch.stack([flat // (S * S), (flat // S) % S, flat % S], dim=1)  # (B, 3) voxel indices
+    offset = torch.zeros(B, 3, device=vol.device)
+    b = torch.arange(B, device=vol.device)
+    for axis in range(3):
+        lo, hi = idx.clone(), idx.clone()
+        lo[:, axis] -= 1
+        hi[:, axis] += 1
+        ok = (lo[:, axis] >= 0) & (hi[:, axis] < S)
+        lo, hi = lo.clamp(0, S - 1), hi.clamp(0, S - 1)
+        s0 = vol[b, idx[:, 0], idx[:, 1], idx[:, 2]]
+        sm = vol[b, lo[:, 0], lo[:, 1], lo[:, 2]]
+        sp = vol[b, hi[:, 0], hi[:, 1], hi[:, 2]]
+        curv = sm - 2 * s0 + sp
+        ok = ok & (curv < 0) & torch.isfinite(curv)
+        vertex = torch.where(ok, (sm - sp) / (2 * torch.where(ok, curv, -1.0)), 0.0)
+        offset[:, axis] = vertex.clamp(-0.5, 0.5)
+    q = (idx.float() + 0.5 + offset) * 2 / S - 1
+    return cube.to_base(q)
+
+
+def decode_waypoints(outputs: dict[str, torch.Tensor], view_matrices: torch.Tensor, cube: Cube,
+                     n_bins: int) -> list[Waypoint]:
+    position = decode_translation(outputs["heatmap"], view_matrices, cube).cpu().numpy()
+    quat = bins_to_quat(outputs["rotation"].argmax(-1).cpu().numpy(), n_bins)
+    grip = outputs["gripper"].argmax(-1).cpu().numpy()
+    coll = outputs["collision"].argmax(-1).cpu().numpy()
+    return [Waypoint(position=position[i], quat_xyzw=quat[i], gripper_open=bool(grip[i]),
+                     ignore_collision=bool(coll[i])) for i in range(len(position))]

@@ -1,0 +1,120 @@
+"""The multi-view transformer (RVT's MVT), readable top to bottom.
+
+images (B, V, 7, H, W) + proprio (B, 9) + language tokens (B, L, Dl)
+  -> stem conv -> patchify -> + proprio + view/patch embeddings
+  -> per-view layers (attention inside each view)
+  -> joint layers (all views' patches and the language tokens; padded tokens masked)
+  -> heatmap decoder per view (translation) and a global head (rotation bins, gripper, collision).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from racer_real.actor.config import ActorConfig
+from racer_real.actor.render import RENDER_CHANNELS
+
+#: gripper open (1), gripper width / 0.08 m (1), EE position in cube coords (3), EE quaternion xyzw (4).
+#: No timestep: RACER drops it because it hurts the language controllability.
+PROPRIO_DIM = 9
+PIXEL_LOC_CHANNELS = 2  # (col, row) in [-1, 1], RVT's pixel-location input
+
+
+class Block(nn.Module):
+    """Pre-norm transformer block; `keep` (B, T) masks keys that are padding."""
+
+    def __init__(self, width: int, heads: int, mlp_ratio: float, dropout: float):
+        super().__init__()
+        self.heads = heads
+        self.norm1 = nn.LayerNorm(width)
+        self.qkv = nn.Linear(width, 3 * width)
+        self.proj = nn.Linear(width, width)
+        self.norm2 = nn.LayerNorm(width)
+        hidden = int(width * mlp_ratio)
+        self.mlp = nn.Sequential(nn.Linear(width, hidden), nn.GELU(), nn.Linear(hidden, width), nn.Dropout(dropout))
+        self.dropout = dropout
+
+    def forward(self, x: torch.Tensor, keep: torch.Tensor | None = None) -> torch.Tensor:
+        B, T, D = x.shape
+        q, k, v = self.qkv(self.norm1(x)).view(B, T, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
+        mask = None if keep is None else keep[:, None, None, :]  # (B, 1, 1, T): True = attend
+        a = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=self.dropout if self.training else 0.0)
+        x = x + self.proj(a.transpose(1, 2).reshape(B, T, D))  # (B, T, D)
+        return x + self.mlp(self.norm2(x))
+
+
+class MultiViewTransformer(nn.Module):
+    def __init__(self, config: ActorConfig, language_dim: int):
+        super().__init__()
+        c = config
+        self.config = c
+        V, P, D, C = len(c.views), c.patches_per_side**2, c.width, c.decoder_channels
+        self.n_views, self.patch = V, c.patch_size_px
+        in_ch = RENDER_CHANNELS + PIXEL_LOC_CHANNELS
+        self.stem = nn.Sequential(nn.Conv2d(in_ch, C, 3, padding=1), nn.GELU())
+        self.patchify = nn.Conv2d(C, D, c.patch_size_px, stride=c.patch_size_px)
+        self.proprio = nn.Linear(PROPRIO_DIM, D)
+        self.view_pos = nn.Parameter(torch.randn(V, P, D) * 0.02)  # one embedding per (view, patch)
+        self.language = nn.Linear(language_dim, D)
+        self.language_pos = nn.Parameter(torch.randn(c.max_language_tokens, D) * 0.02)
+        self.per_view = nn.ModuleList(Block(D, c.heads, c.mlp_ratio, c.dropout) for _ in range(c.per_view_layers))
+        self.joint = nn.ModuleList(Block(D, c.heads, c.mlp_ratio, c.dropout) for _ in range(c.joint_layers))
+        self.norm = nn.LayerNorm(D)
+        # Translation: each patch token unfolds into its patch x patch pixels (pixel shuffle), then a
+        # conv mixes them with the full-resolution stem features.
+        self.unpatch = nn.Linear(D, c.patch_size_px**2 * C)
+        self.heatmap = nn.Sequential(nn.Conv2d(2 * C, C, 3, padding=1), nn.GELU(), nn.Conv2d(C, 1, 1))
+        # Rotation, gripper, collision from each view's max-pooled and heatmap-weighted tokens (as RVT).
+        n_out = 3 * c.rotation_bins + 2 + 2
+        self.global_head = nn.Sequential(nn.Linear(2 * V * D, D), nn.GELU(), nn.Linear(D, n_out))
+        S = c.image_size_px
+        grid = torch.linspace(-1, 1, S)
+        self.register_buffer("pixel_loc", torch.stack(torch.meshgrid(grid, grid, indexing="xy")), persistent=False)
+
+    def forward(self, images: torch.Tensor, proprio: torch.Tensor, lang: torch.Tensor,
+                lang_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        c = self.config
+        B, V, _, S, _ = images.shape
+        p, g, D = self.patch, c.patches_per_side, c.width
+        x = images.flatten(0, 1)  # (B*V, 7, S, S)
+        x = torch.cat([x, self.pixel_loc.expand(B * V, -1, -1, -1)], dim=1)  # (B*V, 9, S, S)
+        stem = self.stem(x)  # (B*V, C, S, S)
+        tok = self.patchify(stem).flatten(2).transpose(1, 2)  # (B*V, P, D)
+        tok = tok + self.proprio(proprio).repeat_interleave(V, dim=0)[:, None, :]
+        tok = tok + self.view_pos.repeat(B, 1, 1)
+        for block in self.per_view:
+            tok = block(tok)
+        P = tok.shape[1]
+        tok = tok.reshape(B, V * P, D)  # (B, V*P, D)
+        L = lang.shape[1]
+        lang_tok = self.language(lang) + self.language_pos[:L]  # (B, L, D)
+        keep = torch.cat([torch.ones(B, V * P, dtype=torch.bool, device=tok.device), lang_mask], dim=1)
+        x = torch.cat([tok, lang_tok], dim=1)  # (B, V*P + L, D)
+        for block in self.joint:
+            x = block(x, keep)
+        tok = self.norm(x[:, : V * P]).reshape(B * V, P, D)  # (B*V, P, D)
+
+        up = self.unpatch(tok).view(B * V, g, g, p, p, -1)  # (B*V, gy, gx, py, px, C)
+        up = up.permute(0, 5, 1, 3, 2, 4).reshape(B * V, -1, S, S)  # (B*V, C, S, S)
+        heat = self.heatmap(torch.cat([up, stem], dim=1)).view(B, V, S, S)  # logits
+
+        # Heatmap-weighted token pooling: the probability mass of each patch weights its token.
+        prob = torch.softmax(heat.detach().flatten(2), -1).view(B * V, 1, S, S)
+        w = F.avg_pool2d(prob, p).flatten(1) * p * p  # (B*V, P), sums to 1 per view
+        weighted = (w[..., None] * tok).sum(1)  # (B*V, D)
+        pooled = tok.max(1).values  # (B*V, D)
+        feat = torch.cat([weighted, pooled], -1).view(B, V * 2 * D)
+        out = self.global_head(feat)
+        nb = c.rotation_bins
+        return {
+            "heatmap": heat,  # (B, V, S, S) logits over each view's pixels
+            "rotation": out[:, : 3 * nb].view(B, 3, nb),  # logits per Euler axis
+            "gripper": out[:, 3 * nb: 3 * nb + 2],  # logits: 0 = closed, 1 = open
+            "collision": out[:, 3 * nb + 2:],  # logits: 0 = avoid collisions, 1 = ignore them
+        }
+
+
+def count_parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())

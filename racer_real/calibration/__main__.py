@@ -1,0 +1,4 @@
+from racer_real.calibration.cli import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,50 @@
+"""What an instruction asks for, read back from its text: directions, gripper action, objects.
+
+Used to score generated instructions against annotated ones (same reading on both sides).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+from racer_real.language.heuristic import DIRECTION_NAMES
+
+# Words that name each direction of the heuristic table (the table's own name comes first).
+_DIRECTION_WORDS: dict[str, tuple[str, ...]] = {
+    "backward": ("backward", "backwards"),
+    "forward": ("forward", "forwards"),
+    "right": ("right", "rightward", "rightwards"),
+    "left": ("left", "leftward", "leftwards"),
+    "up": ("up", "upward", "upwards", "raise", "lift"),
+    "down": ("down", "downward", "downwards", "descend"),
+}
+assert set(_DIRECTION_WORDS) == set(DIRECTION_NAMES)
+_OPEN_RE = re.compile(r"\b(open(?:s|ing)? (?:the |its )?gripper|release|let go|drop)\b", re.IGNORECASE)
+_CLOSE_RE = re.compile(r"\b(close(?:s|ing)? (?:the |its )?gripper|grasp|grip|grab|pick (?:it )?up|pinch)\b",
+                       re.IGNORECASE)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class InstructionSemantics:
+    directions: frozenset[str]
+    gripper: str | None  # "open", "close" or None when the text names no gripper action
+    objects: frozenset[str]
+
+
+def read_instruction(text: str, object_names: tuple[str, ...] | list[str] = ()) -> InstructionSemantics:
+    words = set(re.findall(r"[a-z]+", text.lower()))
+    directions = frozenset(d for d, synonyms in _DIRECTION_WORDS.items() if words & set(synonyms))
+    opens, closes = bool(_OPEN_RE.search(text)), bool(_CLOSE_RE.search(text))
+    gripper = "open" if opens and not closes else "close" if closes and not opens else None
+    lowered = " " + " ".join(re.findall(r"[a-z0-9]+", text.lower())) + " "
+    objects = frozenset(name for name in object_names
+                        if f" {' '.join(re.findall(r'[a-z0-9]+', name.lower()))} " in lowered)
+    return InstructionSemantics(directions=directions, gripper=gripper, objects=objects)
+
+
+def instructions_agree(generated: str, annotated: str, object_names: tuple[str, ...] | list[str] = ()) -> bool:
+    """Same directions, same gripper action and same target objects (the issue's agreement measure)."""
+    a = read_instruction(generated, object_names)
+    b = read_instruction(annotated, object_names)
+    return a == b

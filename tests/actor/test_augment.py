@@ -1,0 +1,46 @@
+import math
+
+import numpy as np
+import torch
+
+from actor_synth import scene_samples
+from racer_real.actor.augment import matrix_to_quat, quat_to_matrix, se3_augment
+from racer_real.actor.data import collate
+from racer_real.actor.render import Cube
+from racer_real.contracts import SceneBounds
+
+
+def test_cloud_pose_and_target_move_as_one_rigid_body():
+    bounds = SceneBounds()
+    cube = Cube(bounds)
+    batch = collate(scene_samples(16, seed=3), max_points=10_000)
+    gen = torch.Generator().manual_seed(0)
+    pts, X, pos, quat = se3_augment(batch.points, batch.X_BaseEE, batch.target_position, batch.target_quat,
+                                    cube, 0.125, 45.0, gen)
+    assert not torch.equal(pts, batch.points)  # inputs are not modified in place, outputs differ
+    for b in range(16):
+        # Recover the rigid transform from three cloud points and check everything else obeys it.
+        P, Q = batch.points[b].double(), pts[b].double()
+        Pc, Qc = P - P.mean(0), Q - Q.mean(0)
+        U, _, Vt = torch.linalg.svd(Pc.T @ Qc)
+        R = (U @ Vt).T
+        t = Q.mean(0) - R @ P.mean(0)
+        assert torch.allclose(Q, P @ R.T + t, atol=1e-4)
+        yaw = math.degrees(math.atan2(R[1, 0], R[0, 0]))
+        assert abs(yaw) <= 45.0 + 1e-3 and torch.allclose(R[2], torch.tensor([0, 0, 1.0], dtype=R.dtype), atol=1e-5)
+        assert torch.allclose(pos[b].double(), R @ batch.target_position[b].double() + t, atol=1e-4)
+        assert torch.allclose(X[b, :3, 3].double(), R @ batch.X_BaseEE[b, :3, 3].double() + t, atol=1e-4)
+        R_target = quat_to_matrix(quat[b:b + 1])[0].double()
+        assert torch.allclose(R_target, R @ quat_to_matrix(batch.target_quat[b:b + 1])[0].double(), atol=1e-4)
+        assert bounds.contains(pos[b].numpy())
+        shift = (Q.mean(0) - P.mean(0))  # includes the rotation about the centre, so only bounded loosely
+        assert torch.all(shift.abs() < torch.tensor(bounds.size) * 0.125 + 0.45)
+
+
+def test_quaternion_matrix_round_trip():
+    from scipy.spatial.transform import Rotation
+
+    q = torch.tensor(Rotation.random(100, random_state=0).as_quat(), dtype=torch.float64)
+    q = torch.where(q[:, 3:] < 0, -q, q)
+    assert torch.allclose(matrix_to_quat(quat_to_matrix(q)), q, atol=1e-9)
+    assert np.allclose(quat_to_matrix(q).numpy(), Rotation.from_quat(q.numpy()).as_matrix())

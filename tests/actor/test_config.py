@@ -1,0 +1,35 @@
+from pathlib import Path
+
+import pytest
+
+from racer_real.actor.config import PRESETS, actor_preset, load_actor_config
+from racer_real.errors import ConfigError
+
+TRAINING = Path(__file__).resolve().parents[2] / "training"
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_shipped_yaml_matches_its_preset(name):
+    assert load_actor_config(TRAINING / f"actor_{name}.yaml") == PRESETS[name]
+
+
+def test_paper_preset_has_rvt_sizes():
+    c = actor_preset("paper")
+    assert (len(c.views), c.image_size_px, c.patch_size_px, c.width, c.per_view_layers + c.joint_layers,
+            c.heads, c.rotation_bins) == (5, 220, 11, 512, 8, 8, 72)
+    assert c.train.optimizer == "lamb" and c.train.lr == 1.5e-3
+
+
+def test_bad_configs_name_what_is_wrong(tmp_path):
+    with pytest.raises(ConfigError, match="did you mean 'tiny'"):
+        actor_preset("tinny")
+    bad = tmp_path / "a.yaml"
+    bad.write_text("name: x\nimage_sise_px: 64\n")
+    with pytest.raises(ConfigError, match="image_sise_px.*image_size_px"):
+        load_actor_config(bad)
+    bad.write_text("views: [top, fornt]\n")
+    with pytest.raises(ConfigError, match="fornt.*front"):
+        load_actor_config(bad)
+    bad.write_text("image_size_px: 60\npatch_size_px: 8\n")
+    with pytest.raises(ConfigError, match="multiple"):
+        load_actor_config(bad)

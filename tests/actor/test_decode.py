@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+import torch
+from scipy.spatial.transform import Rotation
+
+from racer_real.actor.config import VIEW_NAMES
+from racer_real.actor.decode import bins_to_quat, decode_translation, decode_waypoints, quat_to_bins
+from racer_real.actor.render import Cube, heatmap_targets, view_matrices
+from racer_real.contracts import SceneBounds
+
+
+@pytest.mark.parametrize("views,size", [(("top", "front", "left"), 64), (VIEW_NAMES, 220), (("front", "right", "top"), 33)])
+def test_translation_decoding_inverts_encoding_within_a_voxel(views, size):
+    cube = Cube(SceneBounds())
+    rng = np.random.default_rng(0)
+    p = rng.uniform(SceneBounds().lower, SceneBounds().upper, size=(16, 3))
+    M = view_matrices(views)
+    targets = heatmap_targets(cube.to_cube(torch.tensor(p, dtype=torch.float32)), M, size, 1.5)
+    decoded = decode_translation(torch.log(targets), M, cube).numpy()
+    err = np.abs(decoded - p).max()
+    assert err < cube.voxel_m(size), (err, cube.voxel_m(size))
+    assert err < 0.1 * cube.voxel_m(size)  # the parabola refinement is exact for Gaussian targets, up to rounding
+
+
+def test_euler_bins_round_trip_to_the_bin_centre():
+    quats = Rotation.random(200, random_state=2).as_quat()
+    bins = quat_to_bins(quats, 72)
+    assert bins.min() >= 0 and bins.max() < 72
+    back = bins_to_quat(bins, 72)
+    assert np.array_equal(quat_to_bins(back, 72), bins)
+    e_true = Rotation.from_quat(quats).as_euler("xyz", degrees=True)
+    e_back = Rotation.from_quat(back).as_euler("xyz", degrees=True)
+    diff = (e_back - e_true + 180) % 360 - 180
+    assert np.abs(diff).max() <= 2.5 + 1e-6  # half a 5-degree bin on each axis
+
+
+def test_outputs_decode_to_waypoints():
+    cube = Cube(SceneBounds())
+    M = view_matrices(("top", "front", "left"))
+    p = torch.tensor([[0.6, -0.1, 0.2]])
+    heat = torch.log(heatmap_targets(cube.to_cube(p), M, 64, 1.5))
+    rot = torch.full((1, 3, 72), -10.0)
+    rot[0, :, 36] = 10.0  # bin 36 covers [0, 5) degrees on every axis
+    wp = decode_waypoints({"heatmap": heat, "rotation": rot, "gripper": torch.tensor([[0.0, 1.0]]),
+                           "collision": torch.tensor([[1.0, 0.0]])}, M, cube, 72)[0]
+    assert np.allclose(wp.position, [0.6, -0.1, 0.2], atol=1e-3)
+    assert np.degrees(Rotation.from_quat(wp.quat_xyzw).magnitude()) < 4.4
+    assert wp.gripper_open and not wp.ignore_collision

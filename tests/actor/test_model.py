@@ -1,0 +1,68 @@
+import dataclasses
+import time
+
+import pytest
+import torch
+
+from racer_real.actor.config import actor_preset
+from racer_real.actor.decode import decode_waypoints
+from racer_real.actor.model import MultiViewTransformer, count_parameters
+from racer_real.actor.render import Cube, view_matrices
+
+
+def _inputs(config, batch=2, lang_len=12, lang_dim=384, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    V, S = len(config.views), config.image_size_px
+    return dict(images=torch.rand(batch, V, 7, S, S, generator=g), proprio=torch.rand(batch, 9, generator=g),
+                lang=torch.randn(batch, lang_len, lang_dim, generator=g),
+                lang_mask=torch.arange(lang_len)[None].expand(batch, -1) < torch.tensor([[lang_len], [5]])[:batch])
+
+
+def test_heads_have_rvt_shapes(ci_config):
+    torch.manual_seed(0)
+    model = MultiViewTransformer(ci_config, 384).eval()
+    out = model(**_inputs(ci_config))
+    S, V = ci_config.image_size_px, len(ci_config.views)
+    assert out["heatmap"].shape == (2, V, S, S) and out["rotation"].shape == (2, 3, 72)
+    assert out["gripper"].shape == (2, 2) and out["collision"].shape == (2, 2)
+
+
+def test_padded_language_tokens_are_masked(ci_config):
+    torch.manual_seed(0)
+    model = MultiViewTransformer(ci_config, 384).eval()
+    x = _inputs(ci_config)
+    with torch.no_grad():
+        ref = model(**x)
+        garbage = dict(x, lang=torch.where(x["lang_mask"][..., None], x["lang"], torch.full_like(x["lang"], 1e3)))
+        out = model(**garbage)
+        short = model(**{k: v[1:] for k, v in x.items()})  # the second text alone, less padding around it
+        trimmed = model(**dict({k: v[1:] for k, v in x.items()}, lang=x["lang"][1:, :5], lang_mask=x["lang_mask"][1:, :5]))
+    for key in ref:
+        assert torch.allclose(out[key], ref[key], atol=1e-5), key
+        assert torch.allclose(trimmed[key], short[key], atol=1e-5), key
+    assert not torch.allclose(model(**dict(x, lang=x["lang"] + 1.0))["rotation"], ref["rotation"])  # real tokens matter
+
+
+def _paper_forward(config):
+    torch.manual_seed(0)
+    model = MultiViewTransformer(config, 384).eval()
+    with torch.inference_mode():
+        t0 = time.perf_counter()
+        out = model(**_inputs(config, batch=1, lang_len=30))
+        wp = decode_waypoints(out, view_matrices(config.views), Cube(config.bounds), config.rotation_bins)[0]
+    return model, out, wp, time.perf_counter() - t0
+
+
+def test_paper_widths_forward_on_cpu_with_fewer_layers():
+    paper = actor_preset("paper")
+    model, out, wp, _ = _paper_forward(dataclasses.replace(paper, per_view_layers=1, joint_layers=1))
+    assert out["heatmap"].shape == (1, 5, 220, 220)
+    assert torch.isfinite(out["heatmap"]).all() and paper.bounds.contains(wp.position, margin_m=0.2)
+
+
+@pytest.mark.slow
+def test_paper_config_forward_pass_runs_on_cpu():
+    model, out, wp, seconds = _paper_forward(actor_preset("paper"))
+    assert 30e6 < count_parameters(model) < 45e6  # RVT's MVT is ~36M
+    assert torch.isfinite(out["rotation"]).all()
+    print(f"paper forward on CPU: {seconds:.1f} s, {count_parameters(model) / 1e6:.1f}M parameters")
