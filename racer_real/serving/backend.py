@@ -112,8 +112,9 @@ def _load_fixed_waypoint(checkpoint_dir: Path, data: dict) -> PolicyBackend:
 def backend_kinds() -> dict[str, Callable[[Path, dict], PolicyBackend]]:
     """The registry: ``kind`` in backend.yaml -> loader(checkpoint_dir, yaml mapping). Add kinds here."""
     from racer_real.serving.expert_backend import BACKEND_KIND, load_scripted_expert  # imports Drake when used
+    from racer_real.serving.racer_backend import load_racer_backend  # imports torch when used
 
-    return {"fixed_waypoint": _load_fixed_waypoint, BACKEND_KIND: load_scripted_expert}
+    return {"fixed_waypoint": _load_fixed_waypoint, BACKEND_KIND: load_scripted_expert, "racer": load_racer_backend}
 
 
 def load_backend(checkpoint_dir: str | Path) -> PolicyBackend:

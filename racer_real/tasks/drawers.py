@@ -1,9 +1,9 @@
 """A three-drawer cabinet: open the named drawer (paper's real task 1) or close it (unseen task).
 
 The cabinet is a heavy free body resting on the table (so its pose can be randomised per
-episode); each drawer slides on a damped prismatic joint. Handles are vertical bars, so the
-gripper closes horizontally around them and the hand never reaches below the table even for
-the bottom drawer.
+episode) on the robot's left, its front turned towards the front camera; each drawer slides on a
+damped prismatic joint. Handles are vertical bars, so the gripper closes horizontally around
+them and the hand never reaches below the table even for the bottom drawer.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from racer_real.tasks.base import GoalChange, SceneObject, Task, Variation
 from racer_real.tasks.scene import link_xml, model_sdf, pose_xyz_yaw
 
 DRAWERS = ("bottom", "middle", "top")
-DEPTH_M, WIDTH_M, HEIGHT_M, WALL_M = 0.30, 0.40, 0.34, 0.02
+DEPTH_M, WIDTH_M, HEIGHT_M, WALL_M = 0.26, 0.32, 0.34, 0.02
 LEVEL_M = 0.10  # height of each drawer opening
 FRONT_M = 0.02  # drawer front panel thickness
 HANDLE_OUT_M = 0.035  # handle bar distance in front of the panel
@@ -102,8 +102,11 @@ class _CabinetTask(Task):
         parser.AddModelsFromString(cabinet_sdf(), "sdf")
 
     def _place_cabinet(self, station, rng) -> None:
-        # The cabinet's front (its -x side) faces the robot, turned by up to ~15 degrees.
-        X = pose_xyz_yaw(rng.uniform(0.80, 0.84), rng.uniform(-0.10, 0.10), 0.0005, rng.uniform(-0.25, 0.25))
+        # On the robot's left, its front (the cabinet's -x side) facing the robot's midline and turned
+        # 15-35 degrees towards the front camera, so that the camera sees the drawer fronts and the
+        # arm reaches the handles sideways.
+        toward_camera = rng.uniform(np.radians(15), np.radians(35))
+        X = pose_xyz_yaw(rng.uniform(0.42, 0.50), rng.uniform(0.40, 0.46), 0.0005, np.pi / 2 + toward_camera)
         station.set_body_pose("cabinet", X)
 
     def opening(self, station, name: str) -> float:
@@ -161,7 +164,7 @@ class CloseDrawer(_CabinetTask):
     def reset(self, station, variation, rng) -> None:
         self._place_cabinet(station, rng)
         for name in DRAWERS:
-            start = rng.uniform(0.14, 0.18) if name == variation.target[0] else rng.uniform(0.0, 0.01)
+            start = rng.uniform(0.10, 0.15) if name == variation.target[0] else rng.uniform(0.0, 0.01)
             station.set_joint_position(f"drawer_{name}_joint", start)
         station.advance(0.3)
 

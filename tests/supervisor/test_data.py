@@ -4,7 +4,7 @@ from racer_real.errors import ConfigError
 from racer_real.language.prompt import HELP_INSTRUCTION, Assessment, parse_reply
 from racer_real.supervisor.data import samples_from_episode, samples_from_episodes
 
-from conftest import make_episode
+from supervisor_support import make_episode
 
 
 def test_expert_episode_samples():

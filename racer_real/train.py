@@ -1,0 +1,42 @@
+"""`python -m racer_real.train STORE --out DIR`: pretrain RACER's actor and supervisor in the twin.
+
+    python -m racer_real.train data/sim_aug --out runs/racer_sim                       # tiny, CPU
+    python -m racer_real.train data/sim_aug --out runs/racer_sim --recipe training/racer_paper.yaml
+    torchrun --nproc-per-node 8 -m racer_real.train data/sim_aug --out runs/racer_sim \\
+        --recipe training/racer_paper.yaml                                           # actor on 8 GPUs (DDP)
+
+Writes a RACER checkpoint folder (actor/, supervisor/, backend.yaml, model_card.md/json) that
+`python -m racer_real.serve --checkpoint DIR` hosts and `python -m racer_real.finetune --from-sim DIR`
+adapts. Re-running the same command resumes from the last checkpoint (docs/training.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from racer_real.cli import add_common_args, run_command
+from racer_real.training.cli import add_training_args, recipe_from_args, summarise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m racer_real.train", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_training_args(parser, "racer_tiny.yaml")
+    add_common_args(parser, station=False)
+    return parser
+
+
+def _run(args) -> dict:
+    from racer_real.training.pipeline import pretrain
+
+    return summarise(pretrain(recipe_from_args(args), args.store, args.out, stop_after=args.stop_after,
+                              progress=not args.no_progress))
+
+
+def main(argv=None) -> int:
+    return run_command("train", _run, build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

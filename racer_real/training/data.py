@@ -1,0 +1,87 @@
+"""From an episode store to the actor's and the supervisor's training and validation samples.
+
+The split is by episode (an augmented episode and its parent share a scene, so they go to the
+same side) and deterministic for the recipe's seed.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from racer_real.actor.config import ActorConfig
+from racer_real.actor.data import ActorSample, sample_from_observation
+from racer_real.dataset.schema import Episode
+from racer_real.dataset.store import EpisodeStore
+from racer_real.errors import DatasetError
+from racer_real.training.recipe import Recipe
+
+logger = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Split:
+    train: tuple[Episode, ...]
+    validation: tuple[Episode, ...]
+
+    def summary(self) -> dict:
+        def count(episodes):
+            return dict(collections.Counter(e.task for e in episodes))
+
+        transitions = collections.Counter(s.transition_type.value for e in self.train for s in e.steps)
+        return {"train_episodes": len(self.train), "validation_episodes": len(self.validation),
+                "train_by_task": count(self.train), "validation_by_task": count(self.validation),
+                "train_steps_by_transition": dict(transitions)}
+
+
+def load_split(store_path: str | Path, recipe: Recipe) -> Split:
+    """The store's episodes of the recipe's tasks, split into train and validation by episode family."""
+    store = EpisodeStore(store_path)
+    episodes = [e for e in store if not recipe.tasks or e.task in recipe.tasks]
+    if not episodes:
+        raise DatasetError(f"{store_path} holds no episodes of tasks {list(recipe.tasks) or 'any'}: record some with "
+                           "`python -m racer_real.record_demo` or change the recipe's tasks")
+    families = sorted({e.info.parent_id or e.episode_id for e in episodes})
+    n_val = 0
+    if recipe.validation_fraction > 0 and len(families) > 1:
+        n_val = max(1, round(recipe.validation_fraction * len(families)))
+    order = np.random.default_rng(recipe.seed).permutation(len(families))
+    held_out = {families[i] for i in order[:n_val]}
+    train = tuple(e for e in episodes if (e.info.parent_id or e.episode_id) not in held_out)
+    validation = tuple(e for e in episodes if (e.info.parent_id or e.episode_id) in held_out)
+    return Split(train=train, validation=validation)
+
+
+def instruction_for(step, goal: str, field: str) -> str:
+    """The actor's instruction for a step: the recipe's field, the heuristic when it is unannotated,
+    or the goal itself for `none`."""
+    if field == "none":
+        return goal
+    text = getattr(step.instructions, field) or step.instructions.heuristic
+    if not text:
+        raise DatasetError(f"a step has no {field!r} nor heuristic instruction: run `python -m racer_real.annotate` "
+                           "on the store first")
+    return text
+
+
+def actor_samples(episodes, config: ActorConfig, recipe: Recipe) -> list[ActorSample]:
+    samples = []
+    for episode in episodes:
+        for step in episode.steps:
+            if step.action is None or step.transition_type.value not in recipe.transitions:
+                continue
+            samples.append(sample_from_observation(step.observation, episode.goal,
+                                                   instruction_for(step, episode.goal, recipe.instruction_field),
+                                                   step.action, config.bounds, config.voxel_m))
+    return samples
+
+
+def supervisor_samples(episodes, recipe: Recipe):
+    from racer_real.supervisor.data import samples_from_episodes
+
+    size = (recipe.supervisor_image_px,) * 2 if recipe.supervisor_image_px else None
+    return list(samples_from_episodes(episodes, recipe.instruction_field, size))

@@ -1,0 +1,200 @@
+"""`pretrain` and `finetune`: actor then supervisor into one RACER checkpoint folder, resumably.
+
+The actor trains in pieces of `recipe.validate_every` steps: each piece is one `train_actor`
+call that resumes from the checkpoint the last one wrote, then the held-out episodes are scored.
+So a killed run, or one split with `stop_after`, continues from the last piece's step, and
+the validation history (`actor/validation.json`) survives it. Under `torchrun` the actor trains
+with DDP on every rank; the supervisor trains on rank 0 only (one process fits LoRA on one GPU).
+
+Fine-tuning from a sim checkpoint seeds the run's actor checkpoint at step 0 with the sim
+weights (and a fresh optimizer for the fine-tuning recipe), after which it is an ordinary run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import time
+from pathlib import Path
+
+import torch
+
+from racer_real.actor.checkpoint import load_checkpoint, load_train_state, save_checkpoint
+from racer_real.actor.config import ActorConfig
+from racer_real.actor.language import build_language_encoder
+from racer_real.actor.optim import build_optimizer, warmup_cosine
+from racer_real.actor.train import train_actor
+from racer_real.config import atomic_write_text, load_yaml_file, to_plain
+from racer_real.errors import ConfigError, DatasetError
+from racer_real.training.checkpoint import RacerCheckpoint
+from racer_real.training.data import Split, actor_samples, load_split, supervisor_samples
+from racer_real.training.recipe import Recipe
+from racer_real.training.threads import torch_threads
+from racer_real.training.validate import validate_actor, validate_supervisor
+
+logger = logging.getLogger(__name__)
+VALIDATION_FILE = "validation.json"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrainingReport:
+    out_dir: Path
+    mode: str  # "pretrain", "finetune_from_sim" or "finetune_scratch"
+    actor_start_step: int  # where this call's actor training began (> 0 after a resume)
+    actor_step: int  # where it stopped
+    actor_total_steps: int
+    finished: bool  # False when stopped early by `stop_after`; run again to continue
+    card: dict  # the model card (also in out_dir/model_card.json)
+
+
+def _rank() -> int:
+    return int(os.environ.get("RANK", "0"))
+
+
+def pretrain(recipe: Recipe, store: str | Path, out_dir: str | Path, *, stop_after: int | None = None,
+             progress: bool = True) -> TrainingReport:
+    """Train actor and supervisor from random weights on `store` (a sim store, usually augmented)."""
+    return _run(recipe, store, out_dir, "pretrain", recipe.actor(), recipe.supervisor() if recipe.has_supervisor
+                else None, None, stop_after, progress)
+
+
+def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim: str | Path | None,
+             stop_after: int | None = None, progress: bool = True) -> TrainingReport:
+    """Fine-tune the checkpoint `from_sim` on `store` (None: the same recipe from scratch, the comparison)."""
+    if from_sim is None:
+        return _run(recipe, store, out_dir, "finetune_scratch", recipe.actor(scratch=True),
+                    recipe.supervisor(scratch=True) if recipe.has_supervisor else None, None, stop_after, progress)
+    sim = RacerCheckpoint(from_sim).check()
+    if Path(from_sim).resolve() == Path(out_dir).resolve():
+        raise ConfigError("finetune --out must differ from --from-sim: the sim checkpoint is kept as it is")
+    sim_actor, _, _ = load_checkpoint(sim.actor_dir)
+    supervisor = None
+    if recipe.has_supervisor:
+        if not sim.has_supervisor:
+            raise ConfigError(f"{from_sim} has no supervisor to fine-tune; use an actor-only recipe "
+                              "(supervisor_config: '') or a checkpoint trained with one")
+        from racer_real.supervisor.config import SupervisorConfig
+        from racer_real.supervisor.train import CONFIG_FILE
+
+        saved = load_yaml_file(SupervisorConfig, sim.supervisor_dir / CONFIG_FILE)
+        supervisor = recipe.adapt_supervisor(saved, str(sim.supervisor_dir.resolve()))
+    return _run(recipe, store, out_dir, "finetune_from_sim", recipe.adapt_actor(sim_actor), supervisor,
+                sim, stop_after, progress)
+
+
+def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, supervisor_config, sim,
+         stop_after: int | None, progress: bool) -> TrainingReport:
+    out = RacerCheckpoint(out_dir)
+    out.root.mkdir(parents=True, exist_ok=True)
+    with torch_threads(recipe.torch_threads):
+        t0 = time.perf_counter()
+        split = load_split(store, recipe)
+        train, val = (actor_samples(split.train, actor_config, recipe),
+                      actor_samples(split.validation, actor_config, recipe)[:recipe.validation_samples])
+        if not train:
+            raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
+        actor_config = _with_epochs(actor_config, recipe, len(train))
+        data_s = time.perf_counter() - t0
+        out.write_recipe(recipe)
+        actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
+        finished = actor["step"] >= actor_config.train.steps
+        metrics, wall = {"actor": actor["metrics"]}, {"data": data_s, "actor": actor["wall_s"]}
+        sup_counts = {}
+        if finished and supervisor_config is not None and _rank() == 0:
+            sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
+            metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
+            sup_counts = sup["counts"]
+        card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
+                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(train),
+                         "actor_validation_samples": len(val), **sup_counts},
+                "actor_config": to_plain(actor_config),
+                "supervisor_config": to_plain(supervisor_config) if supervisor_config else None,
+                "metrics": metrics, "wall_time_s": wall, "finished": finished,
+                "actor_steps": {"start": actor["start"], "stop": actor["step"], "total": actor_config.train.steps}}
+        if _rank() == 0:
+            if finished:
+                out.write_backend()
+            out.write_card(card)
+    return TrainingReport(out_dir=out.root, mode=mode, actor_start_step=actor["start"], actor_step=actor["step"],
+                          actor_total_steps=actor_config.train.steps, finished=finished, card=card)
+
+
+def _with_epochs(config: ActorConfig, recipe: Recipe, n_samples: int) -> ActorConfig:
+    if recipe.actor_epochs <= 0:
+        return config
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    steps = max(1, math.ceil(recipe.actor_epochs * n_samples / (config.train.batch_size * world)))
+    train = dataclasses.replace(config.train, steps=steps, warmup_steps=min(config.train.warmup_steps, steps // 4))
+    return dataclasses.replace(config, train=train)
+
+
+def _seed_from_sim(sim: RacerCheckpoint, config: ActorConfig, actor_dir: Path) -> None:
+    """Step 0 of the fine-tuning run: the sim weights, a fresh optimizer and schedule for `config`."""
+    _, model, sim_step = load_checkpoint(sim.actor_dir)
+    t = config.train
+    torch.manual_seed(t.seed)
+    optimizer = build_optimizer(t.optimizer, model.parameters(), t.lr, t.weight_decay)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, warmup_cosine(t.warmup_steps, t.steps, t.min_lr_ratio))
+    save_checkpoint(actor_dir, model, config, 0, {"optimizer": optimizer.state_dict(),
+                                                  "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state()})
+    logger.info("seeded %s with the sim actor of %s (step %d)", actor_dir, sim.root, sim_step)
+
+
+def _train_actor(recipe: Recipe, config: ActorConfig, train, val, out: RacerCheckpoint, sim, stop_after, progress):
+    state = load_train_state(out.actor_dir)
+    if state is None and sim is not None and _rank() == 0:
+        _seed_from_sim(sim, config, out.actor_dir)
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1 and torch.distributed.is_initialized():
+        torch.distributed.barrier()
+    start = 0 if state is None else int(state["step"])
+    total = config.train.steps
+    end = total if stop_after is None else min(stop_after, total)
+    history_path = out.actor_dir / VALIDATION_FILE
+    history = json.loads(history_path.read_text()) if history_path.is_file() and start > 0 else []
+    encoder = build_language_encoder(config.language_encoder, config.language_model_path, config.max_language_tokens)
+    t0, losses, step = time.perf_counter(), [], start
+    stops = sorted({b for b in range(recipe.validate_every, end, recipe.validate_every) if b > start}
+                   | ({end} if end > start else set()))
+    for stop in stops:
+        result = train_actor(config, train, out.actor_dir, language_encoder=encoder, resume=True, stop_after=stop,
+                             progress=progress)
+        losses.extend(result.losses)
+        step = result.step
+        if val and _rank() == 0:
+            metrics = validate_actor(result.model, config, encoder, val, next(result.model.parameters()).device)
+            history.append({"step": step, **metrics})
+            atomic_write_text(history_path, json.dumps(history, indent=1))
+            logger.info("actor step %d: validation loss %.3f, translation error %.1f mm", step, metrics["loss"],
+                        1e3 * metrics["translation_error_m"])
+    wall = time.perf_counter() - t0
+    done = step - start
+    metrics = {"final_train_loss": sum(losses[-20:]) / len(losses[-20:]) if losses else float("nan"),
+               "steps_this_run": done, "s_per_step": wall / done if done else float("nan"),
+               "validation_history": history}
+    if history:
+        metrics.update({f"val_{k}": v for k, v in history[-1].items() if k != "step"})
+    return {"start": start, "step": step, "wall_s": wall, "metrics": metrics}
+
+
+def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint, progress: bool) -> dict:
+    from racer_real.supervisor import Supervisor, train_supervisor
+
+    t0 = time.perf_counter()
+    train = supervisor_samples(split.train, recipe)
+    if not train:
+        raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
+                           f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
+    result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress)
+    val = supervisor_samples(split.validation, recipe)[:recipe.supervisor_validation_samples]
+    names = tuple(sorted({o.name for e in split.validation for o in e.info.scene_objects}))
+    metrics = {"final_train_loss": sum(result.losses[-20:]) / len(result.losses[-20:]) if result.losses
+               else float("nan"), "steps": result.steps, "resumed_from_step": result.resumed_from_step,
+               "trainable_parameters": result.trainable_parameters}
+    if val:
+        metrics.update(validate_supervisor(Supervisor.from_pretrained(out.supervisor_dir), val, names))
+    atomic_write_text(out.supervisor_dir / VALIDATION_FILE, json.dumps(metrics, indent=1, default=str))
+    return {"metrics": metrics, "wall_s": time.perf_counter() - t0,
+            "counts": {"supervisor_train_samples": len(train), "supervisor_validation_samples": len(val)}}

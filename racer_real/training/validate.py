@@ -1,0 +1,66 @@
+"""Validation on held-out episodes: the actor's loss and waypoint errors, the supervisor's replies."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from racer_real.actor.config import ActorConfig
+from racer_real.actor.data import ActorSample, collate
+from racer_real.actor.decode import decode_waypoints
+from racer_real.actor.inputs import ActorInputs
+from racer_real.actor.language import LanguageEncoder
+from racer_real.actor.losses import actor_loss
+from racer_real.dataset.schema import rotation_angle_deg
+
+_BATCH = 8
+
+
+@torch.no_grad()
+def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: LanguageEncoder,
+                   samples: list[ActorSample], device: str = "cpu") -> dict:
+    """Mean loss (no augmentation), translation error, rotation error and gripper accuracy."""
+    inputs = ActorInputs(config, encoder)
+    was_training = model.training
+    model.eval()
+    losses, trans_m, rot_deg, grip = [], [], [], []
+    gen = torch.Generator().manual_seed(0)  # same subsampling every validation
+    for i in range(0, len(samples), _BATCH):
+        chunk = samples[i:i + _BATCH]
+        batch = collate(chunk, config.max_points, gen)
+        outputs = model(**inputs.model_inputs(batch, device))
+        loss, _ = actor_loss(outputs, inputs.targets(batch, device))
+        losses.append(float(loss) * len(chunk))
+        for s, w in zip(chunk, decode_waypoints(outputs, inputs.view_matrices, inputs.cube, config.rotation_bins)):
+            trans_m.append(float(np.linalg.norm(np.asarray(w.position) - np.asarray(s.target.position))))
+            rot_deg.append(rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(s.target.quat_xyzw)))
+            grip.append(w.gripper_open == s.target.gripper_open)
+    model.train(was_training)
+    n = len(samples)
+    return {"loss": sum(losses) / n, "translation_error_m": float(np.mean(trans_m)),
+            "translation_within_2cm": float(np.mean(np.asarray(trans_m) < 0.02)),
+            "rotation_error_deg": float(np.mean(rot_deg)), "gripper_accuracy": float(np.mean(grip)), "samples": n}
+
+
+def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:
+    """Greedy replies on held-out samples: assessment accuracy, instruction agreement, help recall."""
+    from racer_real.language.prompt import Assessment
+    from racer_real.language.semantics import instructions_agree
+
+    if not samples:
+        return {}
+    assessed, agree, help_hits, help_total = [], [], 0, 0
+    for s in samples:
+        out = supervisor.next_instruction(s.image, s.goal, s.prev_instruction, s.state_description)
+        if s.assessment is not Assessment.UNKNOWN:
+            assessed.append(out.assessment is s.assessment)
+        if s.ask_for_help:
+            help_total += 1
+            help_hits += out.ask_for_help
+        else:
+            agree.append(instructions_agree(out.next_instruction, s.next_instruction, object_names))
+    metrics = {"samples": len(samples), "instruction_agreement": float(np.mean(agree)) if agree else float("nan"),
+               "assessment_accuracy": float(np.mean(assessed)) if assessed else float("nan")}
+    if help_total:
+        metrics["ask_for_help_recall"] = help_hits / help_total
+    return metrics

@@ -1,0 +1,72 @@
+"""Every shipped recipe loads and builds its configs; bad recipes fail with errors that say what to fix."""
+
+import pytest
+
+from racer_real.errors import ConfigError
+from racer_real.training.recipe import load_recipe
+
+from training_support import TRAINING_DIR, write_recipe
+
+SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny")
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_recipe_builds_its_configs(name):
+    recipe = load_recipe(TRAINING_DIR / f"{name}.yaml")
+    actor = recipe.actor()
+    assert actor.train.steps >= 1
+    if not recipe.has_supervisor:
+        assert recipe.instruction_field == "none" and recipe.transitions == ("expert",)
+        return
+    if name.startswith("finetune"):  # from-sim: the sim checkpoint's supervisor, adapted by the overrides
+        pretrained = load_recipe(TRAINING_DIR / name.replace("finetune", "racer").join(["", ".yaml"]),
+                                 {"supervisor_overrides": {"pretrained_dir": "/models/llava"}}).supervisor()
+        adapted = recipe.adapt_supervisor(pretrained, "/runs/sim/supervisor")
+        assert adapted.pretrained_dir == "/runs/sim/supervisor" and adapted.lora.enabled
+        assert adapted.tiny == pretrained.tiny
+        if name.endswith("tiny"):
+            assert not recipe.supervisor(scratch=True).lora.enabled
+        return
+    if name.endswith("paper"):  # LLaVA-NeXT comes from a local folder the user names
+        with pytest.raises(ConfigError, match="pretrained_dir"):
+            recipe.supervisor()
+        supervisor = load_recipe(TRAINING_DIR / f"{name}.yaml",
+                                 {"supervisor_overrides": {"pretrained_dir": "/models/llava"}}).supervisor()
+        assert supervisor.architecture == "llava_next" and supervisor.lora.enabled
+        assert (supervisor.lora.r, supervisor.lora.alpha) == (128, 256)
+    else:
+        assert recipe.supervisor().train.variant == recipe.instruction_field
+
+
+def test_paper_recipes_carry_the_papers_numbers():
+    pre = load_recipe(TRAINING_DIR / "racer_paper.yaml", {"supervisor_overrides": {"pretrained_dir": "/m"}})
+    assert pre.actor().width == 512 and len(pre.actor().views) == 5
+    assert (pre.supervisor().train.epochs, pre.supervisor().train.lr) == (2, 2e-5)
+    ft = load_recipe(TRAINING_DIR / "finetune_paper.yaml", {"supervisor_overrides": {"pretrained_dir": "/m"}})
+    t = ft.actor().train
+    assert (ft.actor_epochs, t.lr, t.batch_size, t.optimizer) == (15, 1.5e-3, 24, "lamb")
+    s = ft.supervisor().train
+    assert (s.epochs, s.lr, s.batch_size) == (2, 1e-5, 32)
+
+
+def test_scratch_overrides_apply_only_to_scratch():
+    recipe = load_recipe(TRAINING_DIR / "finetune_tiny.yaml")
+    assert recipe.supervisor_overrides["lora"]["enabled"] is True
+    assert recipe.supervisor(scratch=True).lora.enabled is False
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"instruction_field": "richer"}, "closest|rich"),
+    ({"transitions": ["perturbation"]}, "cannot be imitated"),
+    ({"instruction_field": "none"}, "no supervisor variant"),
+    ({"validation_fraction": 1.5}, "validation_fraction"),
+    ({"scratch_overrides": {"actr": {}}}, "scratch_overrides"),
+])
+def test_bad_recipes_name_the_problem(tmp_path, fields, message):
+    with pytest.raises(ConfigError, match=message):
+        load_recipe(write_recipe(tmp_path, "bad", **fields))
+
+
+def test_missing_config_file_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="nope.yaml"):
+        load_recipe(write_recipe(tmp_path, "bad", actor_config="nope.yaml"))

@@ -1,0 +1,27 @@
+"""A run stopped part-way continues from the step it stopped at, and ends where an uninterrupted run ends."""
+
+import json
+
+from safetensors.torch import load_file
+
+from racer_real.training import load_recipe, pretrain
+
+from training_support import write_recipe
+
+
+def test_resume_continues_from_the_step_it_stopped_at(store, tmp_path):
+    recipe = load_recipe(write_recipe(tmp_path / "r", "actor_only", supervisor_config="", instruction_field="none"))
+    first = pretrain(recipe, store, tmp_path / "split", stop_after=4, progress=False)
+    assert (first.actor_start_step, first.actor_step, first.finished) == (0, 4, False)
+    assert not (tmp_path / "split" / "backend.yaml").exists()
+    second = pretrain(recipe, store, tmp_path / "split", progress=False)
+    assert (second.actor_start_step, second.actor_step, second.finished) == (4, 6, True)
+    history = json.loads((tmp_path / "split" / "actor" / "validation.json").read_text())
+    assert [h["step"] for h in history] == [3, 4, 6]  # the history survives the resume
+
+    whole = pretrain(recipe, store, tmp_path / "whole", progress=False)
+    assert whole.actor_start_step == 0
+    a, b = load_file(tmp_path / "split/actor/model.safetensors"), load_file(tmp_path / "whole/actor/model.safetensors")
+    assert all((a[k] == b[k]).all() for k in a), "a resumed run must take the same steps as an uninterrupted one"
+    again = pretrain(recipe, store, tmp_path / "whole", progress=False)  # finished: nothing left to do
+    assert (again.actor_start_step, again.actor_step) == (6, 6)
