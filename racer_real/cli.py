@@ -35,10 +35,10 @@ def add_common_args(parser: argparse.ArgumentParser, station: bool = True) -> No
 
 def add_device_args(parser: argparse.ArgumentParser) -> None:
     """--sim (the Drake twin) or real hardware (--robot-ip, --camera-serial / --camera-file)."""
+    from racer_real.hardware.cli import add_hardware_arguments
+
     parser.add_argument("--sim", action="store_true", help="use the Drake twin for arm and camera")
-    parser.add_argument("--robot-ip", help="the Panda's FCI address (real arm through franky)")
-    parser.add_argument("--camera-serial", help="the D455's serial number (real camera through pyrealsense2)")
-    parser.add_argument("--camera-file", type=Path, help="play a RealSense recording (.bag/.db3) as the camera")
+    add_hardware_arguments(parser)
 
 
 def scenario_from_args(args):
