@@ -183,6 +183,18 @@ class PolicyClient:
         stats = header.get("stats")
         return stats if isinstance(stats, dict) else {}
 
+    def call(self, kind: str, fields: dict, frames: tuple = (), timeout_s: float | None = None) -> dict:
+        """One extension request (`serving.admin`: uploads, jobs, model switches); returns the reply's
+        ``result`` map. Raises like `step`; the caller decides whether resending is safe (uploads are)."""
+        rid = uuid.uuid4().hex
+        deadline = time.perf_counter() + (self.timeout_s if timeout_s is None else timeout_s)
+        header = {"v": p.PROTOCOL_VERSION, "type": kind, "id": rid, **fields}
+        reply = self._request([p.pack(header), *frames], rid, deadline)
+        result = reply.get("result")
+        if not isinstance(result, dict):
+            raise ProtocolError(f"malformed {kind!r} reply from {self.endpoint}: no result map")
+        return result
+
     def step(self, observation: Observation, goal: str, prev_instruction: str,
              operator_instruction: str | None = None, episode: p.SimEpisode | None = None) -> p.StepReply:
         """Ask for the next instruction and waypoint. Raises `ServerUnavailableError` after `timeout_s`

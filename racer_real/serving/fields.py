@@ -29,6 +29,12 @@ class ErrorCode(str, enum.Enum):
     BUSY = "busy"  # the backend queue is full
     BACKEND_ERROR = "backend_error"
     INTERNAL_ERROR = "internal_error"  # a server bug on this request; it keeps serving
+    # Remote fine-tuning (serving.admin):
+    UNAUTHORIZED = "unauthorized"  # uploads, jobs and model switches need a CURVE key the server names an admin
+    BAD_CHECKSUM = "bad_checksum"  # a chunk or a finished upload does not match its sha256: resend it
+    BAD_OFFSET = "bad_offset"  # a chunk not at the received length (`expected_offset` says where to go on)
+    NOT_FOUND = "not_found"  # no such upload, job or checkpoint
+    CONFLICT = "conflict"  # e.g. a job is already running, or no previous model to roll back to
 
 
 class RequestError(Exception):

@@ -85,6 +85,17 @@ class Ping:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class AdminRequest:
+    """A request of an extension's type (uploads, fine-tuning jobs, model switches: `serving.admin`);
+    decoded only as far as version, type and id, the extension checks the rest."""
+
+    request_id: str
+    kind: str
+    header: dict
+    frames: list  # the raw parts after the header
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class SimEpisode:
     """Optional request metadata of an episode in the Drake twin, for backends that rebuild the
     episode themselves (the scripted expert). Real-robot requests leave it out."""
@@ -185,8 +196,10 @@ def encode_step(request: StepRequest) -> list:
     return [pack(header), rgb, depth]
 
 
-def decode_request(parts: list, limits: Limits) -> Hello | Ping | StepRequest:
-    """Validate one request (the parts after the ROUTER identity); raises `RequestError`."""
+def decode_request(parts: list, limits: Limits,
+                   extra_types: dict[str, int] | None = None) -> Hello | Ping | StepRequest | AdminRequest:
+    """Validate one request (the parts after the ROUTER identity); raises `RequestError`.
+    `extra_types` (type -> number of parts) are returned as `AdminRequest`s."""
     if not parts:
         raise RequestError(ErrorCode.BAD_FRAMES, "empty message", "header")
     header = unpack_header(part_bytes(parts[0]), limits.max_header_bytes)
@@ -202,7 +215,7 @@ def decode_request(parts: list, limits: Limits) -> Hello | Ping | StepRequest:
     request_id = f.text("id", limits.max_id_chars)
     if not request_id:
         raise RequestError(ErrorCode.BAD_FIELD, "request id must not be empty", "id")
-    expected_parts = {MsgType.HELLO.value: 1, MsgType.PING.value: 1, MsgType.STEP.value: 3}
+    expected_parts = {MsgType.HELLO.value: 1, MsgType.PING.value: 1, MsgType.STEP.value: 3, **(extra_types or {})}
     if kind not in expected_parts:
         raise RequestError(ErrorCode.UNKNOWN_TYPE, f"unknown request type {kind[:32]!r}; requests are "
                            f"{sorted(expected_parts)}", "type", request_id)
@@ -213,6 +226,8 @@ def decode_request(parts: list, limits: Limits) -> Hello | Ping | StepRequest:
         return Hello(request_id=request_id, client_name=f.text("client", limits.max_id_chars, optional=True) or "")
     if kind == MsgType.PING.value:
         return Ping(request_id=request_id)
+    if kind != MsgType.STEP.value:
+        return AdminRequest(request_id=request_id, kind=kind, header=header, frames=list(parts[1:]))
     return _decode_step(f, parts, limits, request_id)
 
 

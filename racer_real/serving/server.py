@@ -85,16 +85,20 @@ class PolicyServer:
     """Serves `backend` on `config.bind`; CURVE with `keys`, plaintext only on loopback when `keys` is None."""
 
     def __init__(self, backend: PolicyBackend, config: ServerConfig, keys: ServerKeys | None = None,
-                 context: zmq.Context | None = None):
+                 context: zmq.Context | None = None, admin=None):
         if keys is None and not is_loopback_endpoint(config.bind):
             raise ConfigError(f"refusing to serve {config.bind} without CURVE keys: unencrypted, "
                               "unauthenticated serving is allowed only on loopback; pass keys (create them "
                               "with `python -m racer_real.keys create server`) or bind tcp://127.0.0.1:PORT")
         self.backend, self.config, self.keys = backend, config, keys
+        self.admin = admin  # serving.admin.AdminService: uploads, fine-tuning jobs, model switches (optional)
+        self._backend_lock = threading.Lock()  # the worker steps the backend; swap_backend replaces it
         info = p.validate_handshake_info(backend.handshake_info())
         self._info = info
         self._limits = p.Limits(camera_width_px=info["camera"]["width_px"],
                                 camera_height_px=info["camera"]["height_px"])
+        if admin is not None:
+            admin.attach(self)
         self._own_context = context is None
         self._context = context or zmq.Context()
         self.server_id = secrets.token_hex(8)
@@ -158,6 +162,8 @@ class PolicyServer:
                 s.close(linger=0)
         self._router = self._replies = None
         self._stop_auth()
+        if self.admin is not None:
+            self.admin.close()
         self.backend.close()
         if self._own_context:
             self._context.term()
@@ -223,9 +229,11 @@ class PolicyServer:
         t0 = time.perf_counter()
         identity, parts = frames[0].bytes, frames[1:]
         try:
-            request = p.decode_request(parts, self._limits)
+            request = p.decode_request(parts, self._limits, self.admin.part_counts if self.admin else None)
             client = self._client_name(parts[0])
-            if isinstance(request, p.Hello):
+            if isinstance(request, p.AdminRequest):
+                self._send(identity, self.admin.handle(request, client, authenticated=self.keys is not None))
+            elif isinstance(request, p.Hello):
                 self._welcome(identity, request, client)
             elif isinstance(request, p.Ping):
                 self.stats["pings"] += 1
@@ -298,7 +306,8 @@ class PolicyServer:
             return p.encode_error(p.ErrorCode.DEADLINE_EXPIRED, "the deadline passed while the step waited for "
                                   "the backend; nothing was computed", rid, "deadline_s")
         try:
-            reply = self.backend.step(request)
+            with self._backend_lock:
+                reply = self.backend.step(request)
             if not isinstance(reply, p.StepReply):
                 raise TypeError(f"{type(self.backend).__name__}.step returned {type(reply).__name__}, not StepReply")
         except Exception as e:  # the backend's bug must not take the server down: report it to the client
@@ -320,6 +329,20 @@ class PolicyServer:
                                     "waypoint": None if reply.waypoint is None else reply.waypoint.to_array().tolist(),
                                     "backend_ms": timings["backend_ms"]}) + "\n")
         return parts
+
+
+def swap_backend(server: PolicyServer, backend: PolicyBackend) -> PolicyBackend:
+    """Serve `backend` from the next step on; returns the one it replaces (not closed). The new
+    backend must accept the same camera size, since clients' handshakes promised it."""
+    info = p.validate_handshake_info(backend.handshake_info())
+    size = (info["camera"]["width_px"], info["camera"]["height_px"])
+    if size != (server._limits.camera_width_px, server._limits.camera_height_px):
+        raise ConfigError(f"the new model expects {size[0]}x{size[1]} images, this server promised "
+                          f"{server._limits.camera_width_px}x{server._limits.camera_height_px}: restart `serve` with it")
+    with server._backend_lock:
+        old, server.backend, server._info = server.backend, backend, info
+    logger.info("now serving %s (was %s)", info["model_ids"], old.handshake_info().get("model_ids"))
+    return old
 
 
 def audit_records(path: str | Path) -> list[dict]:

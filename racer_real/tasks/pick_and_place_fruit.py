@@ -8,7 +8,7 @@ import numpy as np
 
 from racer_real.contracts import Waypoint
 from racer_real.tasks.base import SceneObject, Task, Variation
-from racer_real.tasks.scene import link_xml, model_sdf, open_box_parts, pose_xyz_yaw, rigid_object_sdf
+from racer_real.tasks.scene import FOOT_PROUD_M, link_xml, model_sdf, open_box_parts, pose_xyz_yaw, rigid_object_sdf
 from racer_real.tasks.grasping import closest_yaw, grasp_keyframes, place_keyframes
 
 # name -> (shape, dims, colour, mass kg); sizes of real fruit, graspable by the 8 cm Franka hand.
@@ -41,19 +41,21 @@ class PickAndPlaceFruit(Task):
 
     def _rest_height(self, fruit: str) -> float:
         shape, dims, _, _ = FRUITS[fruit]
-        return dims[2] if shape == "ellipsoid" else dims[0]
+        round_fruit = shape in ("sphere", "ellipsoid")
+        return dims[-1] + (FOOT_PROUD_M if round_fruit else 0.0) if shape != "capsule" else dims[0]
 
     def reset(self, station, variation, rng) -> None:
         # Containers on the robot's left/right at random depth; fruits spread in front of the robot.
         sides = rng.permutation([-1.0, 1.0])
         for side, name in zip(sides, CONTAINERS):
-            x, y = rng.uniform(0.50, 0.62), side * rng.uniform(0.20, 0.26)
+            x, y = rng.uniform(0.52, 0.60), side * rng.uniform(0.24, 0.28)
             station.set_body_pose(name.replace(" ", "_"), pose_xyz_yaw(x, y, 0.0005, rng.uniform(-0.2, 0.2)))
-        slots = rng.permutation([-0.09, 0.0, 0.09])
+        slots = rng.permutation([-0.11, 0.0, 0.11])
         for slot, fruit in zip(slots, FRUITS):
             shape = FRUITS[fruit][0]
-            x, y = rng.uniform(0.38, 0.48), slot + rng.uniform(-0.015, 0.015)
-            yaw = rng.uniform(-np.pi, np.pi)
+            x, y = rng.uniform(0.36, 0.44), slot + rng.uniform(-0.012, 0.012)
+            # The 14 cm banana lies roughly along x so that it never overlaps its neighbours' slots.
+            yaw = rng.uniform(-0.5, 0.5) if shape == "capsule" else rng.uniform(-np.pi, np.pi)
             X = pose_xyz_yaw(x, y, self._rest_height(fruit) + 0.001, yaw)
             if shape == "capsule":  # lie the banana down: its axis along the yawed x
                 X[:3, :3] = X[:3, :3] @ np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]])

@@ -111,9 +111,27 @@ def contact_spheres_xml(name: str, shape: str, dims: tuple[float, ...], offset: 
         f"{_friction(mu)}</collision>" for k, c in enumerate(centers))
 
 
+FOOT_PROUD_M = 0.003  # point contact lets resting bodies sink a few mm: the feet must take all of it
+
+
+def resting_feet_xml(name: str, bottom_z: float, ring_m: float = 0.015, radius_m: float = 0.004,
+                     proud_m: float = FOOT_PROUD_M, mu: float = 1.0) -> str:
+    """Three collision-only spheres under a round object, `proud_m` below its lowest point: a real
+    apple or lemon sits on a flattish base, while a rigid sphere on a plane rolls away at a touch."""
+    centers = [(ring_m * np.cos(a), ring_m * np.sin(a), bottom_z + radius_m - proud_m)
+               for a in np.linspace(0, 2 * np.pi, 3, endpoint=False)]
+    return "".join(
+        f'<collision name="{name}_foot{k}"><pose>{c[0]:.6f} {c[1]:.6f} {c[2]:.6f} 0 0 0</pose>'
+        f"<geometry><sphere><radius>{radius_m}</radius></sphere></geometry>{_friction(mu)}</collision>"
+        for k, c in enumerate(centers))
+
+
 def rigid_object_sdf(name: str, shape: str, dims: tuple[float, ...], color: str, mass: float,
                      mu: float = 1.0, contact_spheres: bool = False) -> str:
-    extra = contact_spheres_xml(name, shape, dims, mu=mu) if contact_spheres else ""
+    if shape in ("sphere", "ellipsoid"):
+        extra = resting_feet_xml(name, -dims[-1], mu=mu)
+    else:
+        extra = contact_spheres_xml(name, shape, dims, mu=mu) if contact_spheres else ""
     return model_sdf(name, [link_xml(name, [(shape, dims, (0, 0, 0, 0, 0, 0), color)], mass, mu,
                                      extra_collision_xml=extra)])
 

@@ -1,0 +1,207 @@
+"""`ScriptedExpertBackend`: the twin's **scripted expert** behind the policy-server interface.
+
+This is not a learned model. It stands in for the supervisor + actor until trained checkpoints
+exist, so `serve` + `run --sim` can be exercised end to end. It cannot see the robot's
+simulator: it builds its *own* twin of the episode from the metadata a sim request carries
+(`StepRequest.episode`: task, seed, variation). The same seed lays out the same scene, so the
+expert's keyframes planned in the backend's twin are the ones the robot's twin needs.
+
+Progress is read from the observation, not from what was served: the next keyframe is the one
+after the last planned keyframe whose pose and gripper state the observed end effector matches.
+So a reply lost in a dropped connection, a refused waypoint or a restarted server never makes
+the expert skip or repeat a keyframe. When the goal text changes mid-episode (the operator's
+"No, I changed my mind, ..."), the backend replays the keyframes the robot has reached in its twin,
+switches the twin's variation and replans from there. An operator instruction is echoed in the
+reply but cannot be followed: the expert keeps to its plan. Requests without sim metadata
+(a real robot) get a `backend_error` saying so.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from racer_real.config import load_dataclass, to_plain
+from racer_real.contracts import Observation, Waypoint
+from racer_real.errors import ConfigError
+from racer_real.serving.backend import PolicyBackend
+from racer_real.serving.protocol import ACTION_CONVENTION, StepReply, StepRequest
+
+logger = logging.getLogger(__name__)
+
+BACKEND_KIND = "scripted_expert"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ScriptedExpertConfig:
+    """``backend.yaml`` of ``kind: scripted_expert``."""
+
+    kind: str = BACKEND_KIND
+    scenario: str | None = None  # station scenario YAML (relative to the checkpoint folder); None = the default
+    reach_tolerance_m: float = 0.02  # an observed EE this close to a keyframe has reached it ...
+    reach_tolerance_deg: float = 6.0  # ... (the twin's arm reaches within 1 cm / 3 deg)
+    max_episodes: int = 16  # episode plans remembered (oldest forgotten first)
+
+    def __post_init__(self):
+        if self.kind != BACKEND_KIND:
+            raise ConfigError(f"ScriptedExpertConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
+        if self.reach_tolerance_m <= 0 or self.reach_tolerance_deg <= 0 or self.max_episodes < 1:
+            raise ConfigError("reach tolerances must be positive and max_episodes >= 1")
+
+
+def variation_for_goal(task, text: str):
+    """The task variation whose goal text occurs in `text` (e.g. in "No, I changed my mind, put the
+    lemon in the blue bowl instead."), the longest such goal; None when none does."""
+    text = text.lower()
+    found = [v for v in task.variations() if v.goal.lower() in text]
+    return max(found, key=lambda v: len(v.goal)) if found else None
+
+
+def _rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+@dataclasses.dataclass
+class _Plan:
+    """One episode's expert plan in the backend's twin."""
+
+    task: str
+    seed: int
+    variation: int  # index of the episode's original variation
+    goal: str
+    keyframes: list[Waypoint]
+    next_index: int = 0
+    reached_before: list[Waypoint] = dataclasses.field(default_factory=list)  # reached under earlier goals
+
+
+class ScriptedExpertBackend(PolicyBackend):
+    """Serves the scripted expert's next keyframe for sim episodes (see the module docstring)."""
+
+    def __init__(self, config: ScriptedExpertConfig = ScriptedExpertConfig(), scenario_path: Path | None = None):
+        from racer_real.station import load_scenario
+
+        self.config = config
+        self.scenario = load_scenario(scenario_path)
+        self._twins: dict = {}  # task -> DrakeStation, built on first use
+        self._plans: collections.OrderedDict[str, _Plan] = collections.OrderedDict()
+
+    # ------------------------------------------------------------------------- PolicyBackend
+    def handshake_info(self) -> dict:
+        d455 = self.scenario.camera.d455
+        bounds = self.scenario.bounds
+        return {
+            "model_ids": {"backend": BACKEND_KIND, "supervisor": "none: scripted expert (not a learned model)",
+                          "actor": "none: scripted expert (not a learned model)"},
+            "config": to_plain(self.config),
+            "camera": {"width_px": d455.depth_width_px, "height_px": d455.depth_height_px},
+            "scene_bounds": {"lower": list(bounds.lower), "upper": list(bounds.upper)},
+            "action_convention": dict(ACTION_CONVENTION),
+        }
+
+    def step(self, request: StepRequest) -> StepReply:
+        t0 = time.perf_counter()
+        if request.episode is None:
+            raise ConfigError("the scripted expert serves only sim episodes: the request carries no episode "
+                              "metadata (task, seed, variation); run with --sim, or serve a trained checkpoint")
+        plan = self._plan(request)
+        goal_note = ""
+        if request.goal != plan.goal:
+            goal_note = self._change_goal(plan, request.goal)
+            if goal_note.startswith("unknown"):
+                return StepReply(assessment=goal_note, instruction="", ask_for_help=True, waypoint=None,
+                                 timings_ms={"expert_ms": (time.perf_counter() - t0) * 1e3})
+        self._advance(plan, request.observation)
+        n = len(plan.keyframes)
+        if plan.next_index >= n:
+            return StepReply(assessment=f"the scripted expert has no keyframe left for {plan.goal!r} and the "
+                             "episode has not ended: a human should look", instruction="", ask_for_help=True,
+                             waypoint=None, timings_ms={"expert_ms": (time.perf_counter() - t0) * 1e3})
+        waypoint = plan.keyframes[plan.next_index]
+        instruction = request.operator_instruction or self._describe(request.observation, waypoint)
+        assessment = (f"scripted expert, keyframe {plan.next_index + 1}/{n} of {plan.goal!r}"
+                      + (f"; {goal_note}" if goal_note else "")
+                      + ("; operator instructions are not followed by the scripted expert"
+                         if request.operator_instruction else ""))
+        return StepReply(assessment=assessment, instruction=instruction, ask_for_help=False, waypoint=waypoint,
+                         timings_ms={"expert_ms": (time.perf_counter() - t0) * 1e3})
+
+    def close(self) -> None:
+        self._twins.clear()
+        self._plans.clear()
+
+    # ------------------------------------------------------------------------- plans
+    def _twin(self, task: str):
+        if task not in self._twins:
+            from racer_real.station import DrakeStation
+
+            logger.info("building the scripted expert's twin for %s", task)
+            self._twins[task] = DrakeStation(self.scenario, task=task, seed=0)
+        return self._twins[task]
+
+    def _plan(self, request: StepRequest) -> _Plan:
+        e = request.episode
+        plan = self._plans.get(e.episode_id)
+        if plan is not None:
+            self._plans.move_to_end(e.episode_id)
+            return plan
+        twin = self._twin(e.task)
+        twin.reset(seed=e.seed, variation=e.variation)
+        plan = _Plan(task=e.task, seed=e.seed, variation=e.variation, goal=twin.variation.goal,
+                     keyframes=list(twin.expert_keyframes()))
+        self._plans[e.episode_id] = plan
+        while len(self._plans) > self.config.max_episodes:
+            self._plans.popitem(last=False)
+        return plan
+
+    def _matches(self, obs: Observation, waypoint: Waypoint) -> bool:
+        X = obs.X_BaseEE
+        return (obs.gripper_open == waypoint.gripper_open
+                and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
+                and _rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
+
+    def _advance(self, plan: _Plan, obs: Observation) -> None:
+        """Move past the furthest keyframe the observed arm has reached (never backwards)."""
+        for j in range(len(plan.keyframes) - 1, plan.next_index - 1, -1):
+            if self._matches(obs, plan.keyframes[j]):
+                plan.next_index = j + 1
+                return
+
+    def _change_goal(self, plan: _Plan, goal: str) -> str:
+        twin = self._twin(plan.task)
+        variation = variation_for_goal(twin.task, goal)
+        if variation is None:
+            known = [v.goal for v in twin.task.variations()]
+            return f"unknown goal {goal!r}: the scripted expert of {plan.task} knows only {known}"
+        # Bring the twin to where the robot is: the same episode, then the keyframes it has reached.
+        twin.reset(seed=plan.seed, variation=plan.variation)
+        reached = plan.reached_before + plan.keyframes[:plan.next_index]
+        for waypoint in reached:
+            twin.arm.execute(waypoint)
+        twin.set_variation(variation)
+        plan.reached_before, plan.keyframes, plan.next_index = reached, list(twin.expert_keyframes()), 0
+        plan.goal = goal
+        logger.info("goal changed to %r: replanned %d keyframes after %d reached", variation.goal,
+                    len(plan.keyframes), len(reached))
+        return f"goal changed to {variation.goal!r}, replanned from the current state"
+
+    @staticmethod
+    def _describe(obs: Observation, waypoint: Waypoint) -> str:
+        from racer_real.language.heuristic import as_waypoint, describe_change, join_clauses
+
+        clauses = describe_change(as_waypoint(obs), waypoint).imperative_clauses()
+        return (join_clauses(clauses) or "hold the current pose").capitalize() + "."
+
+
+def load_scripted_expert(checkpoint_dir: Path, data: dict) -> ScriptedExpertBackend:
+    config = load_dataclass(ScriptedExpertConfig, data, where=f"{checkpoint_dir / 'backend.yaml'}")
+    scenario = None
+    if config.scenario is not None:
+        scenario = Path(config.scenario)
+        scenario = scenario if scenario.is_absolute() else checkpoint_dir / scenario
+    return ScriptedExpertBackend(config, scenario)
