@@ -166,8 +166,10 @@ class ScriptedExpertBackend(PolicyBackend):
                 and _rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
 
     def _advance(self, plan: _Plan, obs: Observation) -> None:
-        """Move past the furthest keyframe the observed arm has reached (never backwards)."""
-        for j in range(len(plan.keyframes) - 1, plan.next_index - 1, -1):
+        """Move past the first keyframe from the current one that the observed arm has reached (never
+        backwards). First, not furthest: plans revisit poses (above a button before and after pressing
+        it), and jumping to the last visit would skip the press."""
+        for j in range(plan.next_index, len(plan.keyframes)):
             if self._matches(obs, plan.keyframes[j]):
                 plan.next_index = j + 1
                 return

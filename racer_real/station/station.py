@@ -216,7 +216,8 @@ class DrakeStation:
         if self.task is not None:
             variations = self.task.variations()
             if variation is None:
-                variation = int(self.rng.integers(len(variations)))
+                # Its own stream: the layout for a seed must not depend on whether the variation was given.
+                variation = int(np.random.default_rng(None if seed is None else [seed, 1]).integers(len(variations)))
             if not 0 <= variation < len(variations):
                 raise ConfigError(f"task {self.task.name} has variations 0..{len(variations) - 1}, got {variation}")
             self.variation = variations[variation]
@@ -282,4 +283,5 @@ class DrakeStation:
         return self.plant.GetPositions(self.plant_context)[self._arm_q_indices]
 
     def finger_width(self) -> float:
-        return float(np.sum(self.plant.GetPositions(self.plant_context)[self._finger_q_indices]))
+        # Contact can push the fingers a hair past their limits; widths are never negative.
+        return max(0.0, float(np.sum(self.plant.GetPositions(self.plant_context)[self._finger_q_indices])))

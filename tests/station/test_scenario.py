@@ -34,3 +34,14 @@ def test_camera_pose_override():
     np.testing.assert_allclose(X[:3, 3], [1.0, 0.2, 0.5])
     with pytest.raises(ConfigError, match="6 numbers"):
         load_scenario(camera_pose=(1.0, 0.2))
+
+
+def test_layout_of_a_seed_does_not_depend_on_naming_the_variation():
+    from racer_real.station import DrakeStation
+
+    station = DrakeStation(load_scenario(), task="pick_and_place_fruit", seed=0)
+    station.reset(seed=11)
+    drawn = station.variation.index
+    apple = station.body_pose("apple")
+    station.reset(seed=11, variation=drawn)
+    np.testing.assert_allclose(station.body_pose("apple"), apple, atol=1e-9)

@@ -1,0 +1,175 @@
+"""`augment` over a whole store: worker processes (one station per task in each), resumable.
+
+The main process lists the work, hands source episodes to `workers` processes through a queue
+and keeps `OUT/augment_done.json` (source -> counts), rewritten atomically after each source, so
+a killed run resumes where it stopped. A source that was interrupted mid-way is redone with
+the same random stream; its candidates already in OUT (by `meta.augmentation.key`) are not
+written twice. Real episodes are checked and labelled in the main process (no rollouts).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import multiprocessing as mp
+import queue
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from racer_real.augmentation.config import AugmentConfig
+from racer_real.augmentation.episode import META_KEY, augment_episode, is_expert_demo
+from racer_real.augmentation.real import check_and_label
+from racer_real.config import atomic_write_text
+from racer_real.dataset import EpisodeStore
+
+logger = logging.getLogger(__name__)
+
+DONE_FILE = "augment_done.json"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RunSettings:
+    """What every worker needs to build its stations and open the stores (picklable)."""
+
+    source: str
+    out: str
+    config: AugmentConfig
+    seed: int = 0
+    scenario: str | None = None
+    camera_pose: tuple[float, ...] | None = None
+
+
+def _source_key(source: EpisodeStore, episode_id: str) -> str:
+    return f"{source.root.resolve()}::{episode_id}"
+
+
+def _load_done(out: EpisodeStore) -> dict:
+    path = out.root / DONE_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _existing_keys(out: EpisodeStore) -> dict[str, set[str]]:
+    """parent episode id -> candidate keys already written (only read from episode.json files)."""
+    keys: dict[str, set[str]] = {}
+    for episode_id in out.episode_ids():
+        meta = out.load_document(episode_id)["episode"].get("meta", {}).get(META_KEY)
+        if meta and "key" in meta:
+            keys.setdefault(meta["key"].split(":")[0], set()).add(meta["key"])
+    return keys
+
+
+def _work_one(settings: RunSettings, stations: dict, episode_id: str, keys: frozenset[str], report) -> dict:
+    from racer_real.station import DrakeStation, load_scenario
+
+    source, out = EpisodeStore(settings.source), EpisodeStore(settings.out)
+    episode = source.load(episode_id)
+    if episode.task not in stations:
+        scenario = load_scenario(settings.scenario, camera_pose=settings.camera_pose)
+        stations[episode.task] = DrakeStation(scenario, task=episode.task, seed=settings.seed)
+    return augment_episode(stations[episode.task], episode, out, settings.config, seed=settings.seed,
+                           source_store=str(source.root.resolve()), existing_keys=keys,
+                           on_rollout=lambda r: report(("rollout", r.outcome.value)))
+
+
+def _worker(settings: RunSettings, jobs, results) -> None:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("drake").setLevel(logging.ERROR)
+    stations: dict = {}  # task -> DrakeStation, built on first use and kept for the process's life
+    while (job := jobs.get()) is not None:
+        episode_id, keys = job
+        try:
+            results.put(("done", _work_one(settings, stations, episode_id, keys, results.put)))
+        except Exception as e:  # reported to the main process, which records the source as failed
+            results.put(("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"}))
+
+
+def augment_store(settings: RunSettings, workers: int, limit: int | None = None, progress: bool = True) -> dict:
+    source, out = EpisodeStore(settings.source), EpisodeStore(settings.out, create=True)
+    done = _load_done(out)
+    existing = _existing_keys(out)
+    real, jobs, skipped = [], [], 0
+    for episode_id in source.episode_ids():
+        episode = source.load(episode_id)
+        if _source_key(source, episode_id) in done:
+            skipped += 1
+        elif episode.info.domain.value == "real":
+            real.append(episode_id)
+        elif is_expert_demo(episode):
+            jobs.append(episode_id)
+    jobs = jobs[:limit] if limit is not None else jobs
+    started = time.time()
+    summaries, errors = [], []
+
+    def record(summary: dict) -> None:
+        done[_source_key(source, summary["episode"])] = summary
+        atomic_write_text(out.root / DONE_FILE, json.dumps(done, indent=1))
+
+    for episode_id in real:
+        summary = check_and_label(source, episode_id)
+        summary["task"] = source.load(episode_id).task
+        if summary["ok"]:
+            summaries.append(summary)
+            record({**summary, "domain": "real"})
+        else:
+            errors.append(summary)  # not recorded as done: checked again once the operator fixed it
+
+    bar = tqdm(total=len(jobs), desc="augment", unit="ep", file=sys.stderr, disable=not progress)
+    outcomes: dict[str, int] = {}
+
+    def handle(kind: str, payload) -> None:
+        if kind == "rollout":
+            outcomes[payload] = outcomes.get(payload, 0) + 1
+            bar.set_postfix(tried=sum(outcomes.values()), kept=outcomes.get("success", 0),
+                            catastrophic=outcomes.get("catastrophic", 0))
+            return
+        bar.update(1)
+        if kind == "done":
+            summaries.append(payload)
+            record(payload)
+        else:
+            logger.error("augmenting %s failed: %s", payload["episode"], payload["error"])
+            errors.append(payload)
+
+    workers = max(1, min(workers, len(jobs)))
+    if jobs and workers == 1:
+        stations: dict = {}
+        for episode_id in jobs:
+            try:
+                handle("done", _work_one(settings, stations, episode_id,
+                                         frozenset(existing.get(episode_id, ())), lambda m: handle(*m)))
+            except Exception as e:
+                handle("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"})
+    elif jobs:
+        ctx = mp.get_context("spawn")  # a fresh interpreter per worker: no forked renderer or Drake state
+        job_q, result_q = ctx.Queue(), ctx.Queue()
+        for episode_id in jobs:
+            job_q.put((episode_id, frozenset(existing.get(episode_id, ()))))
+        for _ in range(workers):
+            job_q.put(None)
+        procs = [ctx.Process(target=_worker, args=(settings, job_q, result_q), daemon=True) for _ in range(workers)]
+        for p in procs:
+            p.start()
+        finished = 0
+        try:
+            while finished < len(jobs):
+                try:
+                    kind, payload = result_q.get(timeout=5.0)
+                except queue.Empty:
+                    if not any(p.is_alive() for p in procs):
+                        raise RuntimeError("every augment worker died; rerun with --workers 1 to see why") from None
+                    continue
+                handle(kind, payload)
+                finished += kind != "rollout"
+        finally:
+            for p in procs:
+                p.join(timeout=10)
+                if p.is_alive():
+                    p.terminate()
+    bar.close()
+    return {"sources": len(jobs), "real_checked": len(real), "skipped_done": skipped,
+            "wall_time_s": round(time.time() - started, 1), "workers": workers,
+            "summaries": summaries, "errors": errors, "rollout_outcomes": outcomes}

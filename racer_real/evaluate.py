@@ -1,0 +1,225 @@
+"""`python -m racer_real.evaluate`: closed-loop success in the Drake twin, through the real server and loop.
+
+    python -m racer_real.evaluate --checkpoint RACER=runs/racer --checkpoint RVT=runs/rvt \\
+        --task all --episodes 10 --seeds 0 1 2 --domain real --out out/eval
+
+For every model variant it starts `python -m racer_real.serve` on a loopback port, then runs the
+seeded episodes (per task the paper's 7 regular + 3 goal change of 10; `--goal-change-fraction`)
+in worker processes, each a `run --sim`-style robot loop against that server. Results are appended
+to OUT/episodes.jsonl as they come, so an interrupted evaluation resumes where it stopped. Writes
+OUT/results.md (the table, mean ± std over seed groups), OUT/results.png, and captioned videos
+of the first episodes (`--videos`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import queue
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from racer_real.cli import run_command
+from racer_real.errors import ConfigError, RacerError
+from racer_real.evaluation.protocol import EpisodeSpec, EvalConfig, plan_episodes
+from racer_real.evaluation.report import bar_chart, summarise, write_table
+from racer_real.tasks import resolve_tasks
+
+DEFAULT_OUT = Path("out/eval")
+SERVER_START_TIMEOUT_S = 180.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m racer_real.evaluate", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", action="append", required=True, metavar="[LABEL=]DIR",
+                        help="a checkpoint folder to evaluate (repeat for a table of variants)")
+    parser.add_argument("--task", default="all", help="task, 'all' (the four paper tasks) or 'unseen'")
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per task and seed group (default 10)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seed groups (mean ± std over them)")
+    parser.add_argument("--goal-change-fraction", type=float, default=0.3,
+                        help="share of each task's episodes whose goal changes mid-episode (default 0.3)")
+    parser.add_argument("--domain", choices=["sim", "real"], default="sim", help="clean twin or its real domain")
+    parser.add_argument("--max-steps", type=int, default=20, help="motions per episode (default 20)")
+    parser.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
+                        help="episode worker processes (default: cores - 1)")
+    parser.add_argument("--videos", type=int, default=2, help="captioned videos of the first N episodes per variant")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default {DEFAULT_OUT})")
+    parser.add_argument("--scenario", type=Path, help="station scenario YAML (default station/default.yaml)")
+    parser.add_argument("--seed", type=int, default=0, help="unused: episodes are seeded by --seeds")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the machine-readable result here")
+    parser.add_argument("-v", "--verbose", action="store_true")
+    return parser
+
+
+def parse_checkpoints(values: list[str]) -> dict[str, Path]:
+    variants = {}
+    for value in values:
+        label, sep, path = value.partition("=")
+        folder = Path(path if sep else label)
+        label = label if sep else folder.name
+        if not (folder / "backend.yaml").is_file():
+            raise ConfigError(f"{folder} is not a finished checkpoint (no backend.yaml); train one with "
+                              "`python -m racer_real.train` or `finetune`")
+        if label in variants:
+            raise ConfigError(f"variant label {label!r} is given twice; use LABEL=DIR to tell them apart")
+        variants[label] = folder
+    return variants
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(checkpoint: Path, log_path: Path) -> tuple[subprocess.Popen, str]:
+    """`python -m racer_real.serve` on a free loopback port; returns once it prints `ready`."""
+    endpoint = f"tcp://127.0.0.1:{_free_port()}"
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    log = open(log_path, "w")
+    proc = subprocess.Popen([sys.executable, "-m", "racer_real.serve", "--checkpoint", str(checkpoint),
+                             "--bind", endpoint, "--insecure"], stdout=subprocess.PIPE, stderr=log, text=True)
+    deadline = time.time() + SERVER_START_TIMEOUT_S
+    while time.time() < deadline:
+        line = proc.stdout.readline()
+        if line.startswith("ready"):
+            return proc, endpoint
+        if not line and proc.poll() is not None:
+            break
+    proc.kill()
+    raise RacerError(f"the policy server for {checkpoint} did not start; see {log_path}")
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def _worker(todo: mp.Queue, done: mp.Queue, endpoint: str, log_dir: str, scenario: str | None) -> None:
+    from racer_real.evaluation.worker import WorkerState, close, run_episode
+
+    state = WorkerState()
+    try:
+        while True:
+            spec = todo.get()
+            if spec is None:
+                return
+            try:
+                done.put(run_episode(state, spec, endpoint, Path(log_dir), scenario))
+            except Exception as e:  # one broken episode is recorded as a failure, the rest go on
+                done.put({"key": spec.key, "error": f"{type(e).__name__}: {e}", **spec.__dict__, "success": False})
+    finally:
+        close(state)
+
+
+def run_variant(specs: list[EpisodeSpec], checkpoint: Path, out: Path, workers: int, scenario: str | None,
+                progress: tqdm, results_file) -> list[dict]:
+    server, endpoint = start_server(checkpoint, out / "logs" / f"serve-{specs[0].variant}.log")
+    ctx = mp.get_context("spawn")  # Drake and VTK do not survive fork
+    todo, done = ctx.Queue(), ctx.Queue()
+    for spec in specs:
+        todo.put(spec)
+    procs = [ctx.Process(target=_worker, args=(todo, done, endpoint, str(out / "logs"), scenario), daemon=True)
+             for _ in range(min(workers, len(specs)))]
+    for p in procs:
+        todo.put(None)
+        p.start()
+    records = []
+    try:
+        while len(records) < len(specs):
+            try:
+                record = done.get(timeout=5.0)
+            except queue.Empty:
+                if not any(p.is_alive() for p in procs):
+                    raise RacerError("every evaluation worker died; see the log above") from None
+                continue
+            records.append(record)
+            results_file.write(json.dumps(record, default=str) + "\n")
+            results_file.flush()
+            os.fsync(results_file.fileno())
+            progress.update(1)
+            progress.set_postfix(variant=record["variant"], ok=sum(r["success"] for r in records))
+    finally:
+        for p in procs:
+            p.join(timeout=30)
+            if p.is_alive():
+                p.kill()
+        stop_server(server)
+    return records
+
+
+def _videos(records: list[dict], n: int) -> list[str]:
+    from racer_real.runtime.episode_log import replay
+
+    written = []
+    for variant in sorted({r["variant"] for r in records}):
+        for r in [r for r in records if r["variant"] == variant and r.get("log_folder")][:n]:
+            try:
+                written.append(str(replay(r["log_folder"], Path(r["log_folder"]) / "replay.mp4")))
+            except RacerError as e:
+                print(f"warning: no video for {r['key']}: {e}", file=sys.stderr)
+    return written
+
+
+def _run(args) -> dict:
+    variants = parse_checkpoints(args.checkpoint)
+    tasks = resolve_tasks(args.task)
+    config = EvalConfig(tasks=tasks, episodes=args.episodes, goal_change_fraction=args.goal_change_fraction,
+                        seed_groups=tuple(args.seeds), max_steps=args.max_steps, domain=args.domain,
+                        protocol="unseen" if args.task == "unseen" else "regular")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results_path = args.out / "episodes.jsonl"
+    previous = {}
+    if results_path.exists():
+        for line in results_path.read_text().splitlines():
+            if line.strip():
+                record = json.loads(line)
+                previous[record["key"]] = record
+    specs = plan_episodes(config, list(variants))
+    todo = [s for s in specs if s.key not in previous]
+    print(f"{len(specs)} episodes planned, {len(specs) - len(todo)} already done (resuming)", flush=True)
+    started = time.time()
+    progress = tqdm(total=len(todo), desc="evaluation episodes", unit="ep", file=sys.stderr)
+    with open(results_path, "a") as results_file:
+        for variant, checkpoint in variants.items():
+            mine = [s for s in todo if s.variant == variant]
+            if mine:
+                run_variant(mine, checkpoint, args.out, args.workers, str(args.scenario) if args.scenario else None,
+                            progress, results_file)
+    progress.close()
+    wanted = {s.key for s in specs}
+    records = [json.loads(l) for l in results_path.read_text().splitlines() if l.strip()]
+    records = list({r["key"]: r for r in records if r["key"] in wanted}.values())
+    summary = summarise(records)
+    preamble = (f"Closed-loop success (%) in the Drake twin, domain `{args.domain}`, {args.episodes} episodes per "
+                f"task and seed group, seed groups {list(args.seeds)}, goal change in the last "
+                f"{args.goal_change_fraction:.0%} of each task's episodes; mean ± std over seed groups.")
+    table = write_table(summary, tasks, args.out / "results.md", preamble)
+    chart = bar_chart(summary, tasks, args.out / "results.png", f"success in the twin ({args.domain} domain)")
+    print((args.out / "results.md").read_text())
+    videos = _videos(records, args.videos)
+    errors = [r for r in records if r.get("error")]
+    per_task = {v: {t: {"episodes": s[t]["episodes"], "successes": s[t]["successes"]} for t in tasks if t in s}
+                for v, s in summary.items()}
+    return {"tasks": per_task[next(iter(per_task))] if len(per_task) == 1 else per_task, "variants": summary,
+            "table": str(table), "chart": str(chart), "videos": videos, "episodes_file": str(results_path),
+            "errors": len(errors), "eval_wall_s": round(time.time() - started, 1), "ok": not errors}
+
+
+def main(argv=None) -> int:
+    return run_command("evaluate", _run, build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""The evaluation's outputs: a Markdown table like the paper's (mean +/- std over seed groups), a bar
+chart, and per-variant/per-task counts for the JSON."""
+
+from __future__ import annotations
+
+import io
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from racer_real.config import atomic_write_bytes, atomic_write_text
+
+
+def summarise(records: list[dict]) -> dict:
+    """{variant: {task: {episodes, successes, rate_mean, rate_std, goal_change: {...}}, "average": ...}}"""
+    by = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))  # variant -> task -> group -> [success]
+    changes = defaultdict(lambda: defaultdict(list))
+    for r in records:
+        by[r["variant"]][r["task"]][r["seed_group"]].append(bool(r["success"]))
+        if r["goal_change"]:
+            changes[r["variant"]][r["task"]].append(bool(r["success"]))
+    summary = {}
+    for variant, tasks in by.items():
+        out, averages = {}, defaultdict(list)
+        for task, groups in tasks.items():
+            rates = [100.0 * np.mean(v) for _, v in sorted(groups.items())]
+            for g, (_, v) in enumerate(sorted(groups.items())):
+                averages[g].append(100.0 * np.mean(v))
+            flat = [s for v in groups.values() for s in v]
+            gc = changes[variant][task]
+            out[task] = {"episodes": len(flat), "successes": int(sum(flat)), "rate_mean": float(np.mean(rates)),
+                         "rate_std": float(np.std(rates)),
+                         "goal_change": {"episodes": len(gc), "successes": int(sum(gc))}}
+        group_avgs = [np.mean(v) for _, v in sorted(averages.items())]
+        all_gc = [s for t in changes[variant].values() for s in t]
+        out["average"] = {"rate_mean": float(np.mean(group_avgs)), "rate_std": float(np.std(group_avgs)),
+                          "goal_change_rate": float(100.0 * np.mean(all_gc)) if all_gc else None}
+        summary[variant] = out
+    return summary
+
+
+def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
+    header = "| variant | " + " | ".join(tasks) + " | average | goal change |"
+    lines = [header, "|" + "---|" * (len(tasks) + 3)]
+    for variant, row in summary.items():
+        cells = []
+        for task in tasks:
+            t = row.get(task)
+            cells.append("–" if t is None else f"{t['rate_mean']:.1f} ± {t['rate_std']:.1f} ({t['successes']}/{t['episodes']})")
+        avg = row["average"]
+        gc = "–" if avg["goal_change_rate"] is None else f"{avg['goal_change_rate']:.1f}"
+        lines.append(f"| {variant} | " + " | ".join(cells) + f" | {avg['rate_mean']:.1f} ± {avg['rate_std']:.1f} | {gc} |")
+    return "\n".join(lines) + "\n"
+
+
+def bar_chart(summary: dict, tasks: tuple[str, ...], out: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variants = list(summary)
+    columns = list(tasks) + ["average"]
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(columns)), 4))
+    width = 0.8 / max(1, len(variants))
+    for i, variant in enumerate(variants):
+        means = [summary[variant].get(c, {}).get("rate_mean", 0.0) for c in columns]
+        stds = [summary[variant].get(c, {}).get("rate_std", 0.0) for c in columns]
+        ax.bar(np.arange(len(columns)) + i * width, means, width, yerr=stds, capsize=3, label=variant)
+    ax.set_xticks(np.arange(len(columns)) + width * (len(variants) - 1) / 2)
+    ax.set_xticklabels([c.replace("_", "\n") for c in columns], fontsize=8)
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(0, 105)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(out, buffer.getvalue())
+    return out
+
+
+def write_table(summary: dict, tasks: tuple[str, ...], out: Path, preamble: str) -> Path:
+    atomic_write_text(out, preamble + "\n\n" + markdown_table(summary, tasks))
+    return out

@@ -1,0 +1,57 @@
+"""The template annotator fills every field, agrees with the heuristic and varies its phrasing."""
+
+import collections
+
+from annotation_synth import OBJECTS, fruit_episode
+
+from racer_real.annotation.context import step_contexts
+from racer_real.annotation.template import annotate_template
+from racer_real.annotation.validate import problems
+from racer_real.dataset.stats import LANGUAGE_FIELDS, words
+from racer_real.language.semantics import read_instruction
+
+
+def _labels(episode, seed=0):
+    contexts = step_contexts(episode, OBJECTS)
+    return contexts, annotate_template(contexts, OBJECTS, seed=seed, episode_key=episode.episode_id)
+
+
+def test_every_field_of_every_step_is_filled_and_consistent():
+    episode = fruit_episode()
+    contexts, labels = _labels(episode)
+    assert [c.phase for c in contexts] == ["align", "align", "grasp", "lift", "carry", "release", "retreat", "done"]
+    assert [c.status for c in contexts][:3] == ["start", "failure", "expert"]
+    for ctx, lab in zip(contexts, labels):
+        assert all(getattr(lab, f).strip() for f in LANGUAGE_FIELDS), lab
+        assert problems(ctx, OBJECTS, lab.simple, lab.rich, lab.rich_no_failure_analysis) == []
+    # the failure state: rich explains the mistake (4 cm right), the correction goes left
+    failure = labels[1]
+    assert "too far right" in failure.rich and "too far right" not in failure.rich_no_failure_analysis
+    assert read_instruction(failure.rich_no_failure_analysis).directions == {"left"}
+    assert failure.simple == "move left"
+    # the perturbation step is labelled with the expert's action (down onto the apple), not the mistake
+    assert read_instruction(labels[0].rich_no_failure_analysis).directions == contexts[0].change.directions
+    assert labels[2].simple == "grasp the apple" and read_instruction(labels[2].rich).gripper == "close"
+    assert labels[5].simple == "release the apple" and "bowl" in labels[5].rich
+    assert labels[2].heuristic == "move down significantly and close the gripper allowing collisions"
+
+
+def test_catastrophic_step_asks_for_help():
+    _, labels = _labels(fruit_episode(catastrophic=True))
+    assert labels[-1].simple == "ask for help"
+    assert labels[-1].rich.startswith("The lemon fell off the table.") and "ask a human for help" in labels[-1].rich
+    assert "lemon" not in labels[-1].rich_no_failure_analysis
+
+
+def test_deterministic_per_seed_and_varied_across_seeds():
+    episode = fruit_episode()
+    assert _labels(episode, 5)[1] == _labels(episode, 5)[1]
+    phrasings = collections.defaultdict(set)
+    for seed in range(40):
+        contexts, labels = _labels(episode, seed)
+        for ctx, lab in zip(contexts, labels):
+            assert problems(ctx, OBJECTS, lab.simple, lab.rich, lab.rich_no_failure_analysis) == []
+            phrasings[ctx.index].add(lab.rich)
+    assert all(len(v) >= 15 for i, v in phrasings.items() if i != 7), {i: len(v) for i, v in phrasings.items()}
+    rich = [len(words(t)) for v in phrasings.values() for t in v]
+    assert 12 <= sum(rich) / len(rich) <= 30  # the paper's rich instructions average 18.28 words

@@ -1,0 +1,40 @@
+"""Catastrophes are read from the plant: a fruit off the table, a container knocked over."""
+
+import numpy as np
+
+from racer_real.augmentation.catastrophic import SceneMonitor
+from racer_real.tasks.scene import pose_xyz_yaw
+
+
+def test_monitor_is_quiet_after_a_reset_and_an_expert_motion(fruit_station):
+    fruit_station.reset(seed=1)
+    monitor = SceneMonitor(fruit_station)
+    assert set(monitor.bodies) >= {"apple", "lemon", "banana", "blue_bowl", "green_tray"}
+    fruit_station.arm.execute(fruit_station.expert_keyframes()[0])
+    assert monitor.check() is None
+
+
+def test_fruit_falling_off_the_table_is_catastrophic(fruit_station):
+    fruit_station.reset(seed=1)
+    monitor = SceneMonitor(fruit_station)
+    fruit_station.set_body_pose("lemon", pose_xyz_yaw(1.3, 0.0, 0.05, 0.0))  # past the table's far edge
+    fruit_station.advance(0.5)  # it falls under gravity
+    assert fruit_station.body_pose("lemon")[2, 3] < -0.05
+    found = monitor.check()
+    assert found is not None and found.kind == "off_table" and found.body == "lemon"
+    assert found.reason == "The lemon fell off the table."
+
+
+def test_tipped_container_is_knocked_over_but_a_rolled_fruit_is_not(fruit_station):
+    fruit_station.reset(seed=1)
+    monitor = SceneMonitor(fruit_station)
+    X = fruit_station.body_pose("apple")
+    X[:3, :3] = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])  # a round fruit turned 90 degrees: still fine
+    fruit_station.set_body_pose("apple", X)
+    assert monitor.check() is None
+    X = fruit_station.body_pose("blue_bowl")
+    X[:3, :3] = np.array([[1, 0, 0], [0, -1, 0], [0, 0, -1]])  # upside down
+    X[2, 3] = 0.05
+    fruit_station.set_body_pose("blue_bowl", X)
+    found = monitor.check()
+    assert found is not None and (found.kind, found.body) == ("knocked_over", "blue_bowl")

@@ -1,0 +1,36 @@
+import json
+
+from racer_real.evaluate import main
+from racer_real.evaluation.protocol import EvalConfig, plan_episodes
+
+
+def test_protocol_has_the_papers_goal_change_share_and_shared_seeds():
+    specs = plan_episodes(EvalConfig(tasks=("open_drawer", "push_buttons"), episodes=10, seed_groups=(0, 1)),
+                          ["RACER", "RVT"])
+    assert len(specs) == 2 * 2 * 2 * 10
+    racer = [s for s in specs if s.variant == "RACER" and s.task == "open_drawer" and s.seed_group == 0]
+    assert sum(s.goal_change for s in racer) == 3  # 7 regular + 3 goal change, as the paper
+    rvt = [s for s in specs if s.variant == "RVT" and s.task == "open_drawer" and s.seed_group == 0]
+    assert [s.seed for s in racer] == [s.seed for s in rvt]  # every variant meets the same episodes
+
+
+def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
+    """One episode per task with the scripted expert served over ZMQ, a goal change in one of them."""
+    checkpoint = tmp_path / "expert"
+    checkpoint.mkdir()
+    (checkpoint / "backend.yaml").write_text("kind: scripted_expert\n")
+    out, result_json = tmp_path / "eval", tmp_path / "eval.json"
+    argv = ["--checkpoint", f"EXPERT={checkpoint}", "--task", "all", "--episodes", "1", "--goal-change-fraction",
+            "0", "--out", str(out), "--json", str(result_json), "--videos", "1", "--workers", "1"]
+    code = main(argv)
+    result = json.loads(result_json.read_text())
+    assert code == 0, result
+    assert set(result["tasks"]) == {"open_drawer", "pick_and_place_fruit", "push_buttons", "put_item_on_shelf"}
+    assert all(t["episodes"] == 1 for t in result["tasks"].values())
+    assert sum(t["successes"] for t in result["tasks"].values()) >= 3  # the expert, through the real loop
+    assert "| EXPERT |" in (out / "results.md").read_text()
+    assert (out / "results.png").stat().st_size > 5_000 and result["videos"]
+    # A rerun finds every episode done and recomputes the same table.
+    lines_before = (out / "episodes.jsonl").read_text().count("\n")
+    assert main(argv) == 0
+    assert (out / "episodes.jsonl").read_text().count("\n") == lines_before
