@@ -31,6 +31,8 @@ def add_common_args(parser: argparse.ArgumentParser, station: bool = True) -> No
         parser.add_argument("--camera-pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                             help="camera pose in the robot base frame (metres, degrees); overrides the scenario")
         parser.add_argument("--meshcat", action="store_true", help="serve Drake's Meshcat viewer and print its URL")
+        parser.add_argument("--domain", choices=["sim", "real"], default=None,
+                            help="the clean twin (sim), or its shifted 'real' domain for sim-to-real experiments (default: the scenario's)")
 
 
 def add_device_args(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +47,8 @@ def scenario_from_args(args):
     from racer_real.station import load_scenario
 
     overrides = {"meshcat": True} if getattr(args, "meshcat", False) else None
-    return load_scenario(args.scenario, camera_pose=args.camera_pose, overrides=overrides)
+    return load_scenario(args.scenario, camera_pose=args.camera_pose, overrides=overrides,
+                         domain=getattr(args, "domain", None))
 
 
 def run_command(name: str, body: Callable[[argparse.Namespace], dict], parser: argparse.ArgumentParser,

@@ -3,7 +3,10 @@
     python -m racer_real.serve --checkpoint CKPT --bind tcp://0.0.0.0:5555 --keys KEYS
     python -m racer_real.serve --checkpoint CKPT --bind tcp://127.0.0.1:5555 --insecure
 
-CKPT/backend.yaml names the backend (`kind: fixed_waypoint`, ...). CURVE keys are required
+CKPT/backend.yaml names the backend (`kind: fixed_waypoint`, `kind: scripted_expert`, ...).
+With --workdir, authenticated clients may upload episode stores, start fine-tune jobs there and
+switch or roll back the served model (docs/serving.md, `python -m racer_real.serving.remote`).
+CURVE keys are required
 (create them with `python -m racer_real.keys`); `--insecure` is accepted only on loopback.
 Prints one `ready ...` line when it listens; stops on SIGINT/SIGTERM or after --duration-s.
 """
@@ -38,6 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
                           help="no encryption, no authentication: allowed only on a loopback endpoint")
     parser.add_argument("--audit-log", metavar="PATH", help="append every served step here (JSON lines)")
     parser.add_argument("--max-queue", type=int, default=8, help="steps waiting for the backend before `busy`")
+    parser.add_argument("--workdir", help="enable remote fine-tuning: uploads, jobs and checkpoints go here")
+    parser.add_argument("--admin-clients", help="comma-separated client key names allowed to upload and switch "
+                        "models (default: every authorized client)")
+    parser.add_argument("--finetune-command", help="the fine-tune command line with {from_sim} {store} {out} {json} "
+                        "(default: python -m racer_real.finetune --from-sim {from_sim} {store} --out {out} --json {json})")
     parser.add_argument("--duration-s", type=float, default=None, help="stop after this long (default: never)")
     parser.add_argument("--seed", type=int, default=0, help="seed for backends that sample")
     parser.add_argument("--json", metavar="PATH", help="write the server's figures here when it stops")
@@ -61,7 +69,17 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--insecure is allowed only on loopback (tcp://127.0.0.1:PORT), not {args.bind}")
         keys = ServerKeys.load(args.keys) if args.keys else None
         config = ServerConfig(bind=args.bind, max_queue=args.max_queue, audit_log=args.audit_log)
-        server = PolicyServer(load_backend(args.checkpoint), config, keys).start()
+        admin = None
+        if args.workdir:
+            import shlex
+
+            from racer_real.serving.admin import AdminService
+            from racer_real.serving.jobs import DEFAULT_COMMAND
+
+            command = tuple(shlex.split(args.finetune_command)) if args.finetune_command else DEFAULT_COMMAND
+            admins = tuple(n for n in (args.admin_clients or "").split(",") if n) or None
+            admin = AdminService(args.workdir, args.checkpoint, admins, command)
+        server = PolicyServer(load_backend(args.checkpoint), config, keys, admin=admin).start()
     except RacerError as e:
         print(f"error: {e}", file=sys.stderr)
         if args.json:

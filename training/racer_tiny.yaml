@@ -8,18 +8,18 @@ actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
 actor_overrides:
   train:
-    steps: 2400
-    checkpoint_every: 300
+    steps: 1500
+    checkpoint_every: 250
 supervisor_overrides:
   train:
-    epochs: 6
+    epochs: 3
     batch_size: 8
     torch_threads: 1
 tasks: [open_drawer, pick_and_place_fruit, push_buttons, put_item_on_shelf]
 instruction_field: rich                       # rich | simple | rich_no_failure_analysis | heuristic | none
 transitions: [expert, intermediate, recovery] # what the actor imitates (never perturbation/catastrophic)
 validation_fraction: 0.1                      # of episode families (an expert demo and its augmentations)
-validate_every: 300
+validate_every: 250
 validation_samples: 48
 supervisor_validation_samples: 16
 supervisor_image_px: 224
