@@ -9,6 +9,7 @@ noise-free render for observations.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import os
 import platform
@@ -48,7 +49,9 @@ def main() -> None:
     rows = []
     base = load_scenario()
     for step in (0.004, 0.002):
-        scenario = dataclasses.replace(base, plant=dataclasses.replace(base.plant, time_step=step))
+        plant = copy.copy(base.plant)  # MultibodyPlantConfig is Drake's own config type, not a dataclass
+        plant.time_step = step
+        scenario = dataclasses.replace(base, plant=plant)
         station = DrakeStation(scenario, task="pick_and_place_fruit", seed=0)
         results = [episode_rtf(station, s) for s in range(args.repeats)]
         rtf = [r for r, _ in results]
@@ -60,9 +63,11 @@ def main() -> None:
     station.observe()  # the first render pays VTK's start-up
     obs_s, ideal_s = [], []
     for _ in range(args.repeats * 2):
+        station.advance(0.004)  # a new state: Drake caches port values, so an unchanged scene never re-renders
         t0 = time.perf_counter()
         station.observe()
         obs_s.append(time.perf_counter() - t0)
+        station.advance(0.004)
         t0 = time.perf_counter()
         station.camera.render_ideal()
         ideal_s.append(time.perf_counter() - t0)
