@@ -67,5 +67,5 @@ def test_help_mentions_sim_and_hardware(capsys):
 
 def test_real_needs_both_ip_and_serial(tmp_path):
     result = tmp_path / "r.json"
-    assert main(["--robot-ip", "172.16.0.2", "--json", str(result), "--quiet"]) == 1
+    assert main(["--robot-ip", "127.0.0.9", "--json", str(result), "--quiet"]) == 1
     assert "--camera-serial" in json.loads(result.read_text())["error"]

@@ -45,7 +45,7 @@ def _home(arm):
 
 def test_config_is_checked():
     with pytest.raises(ConfigError, match="relative_dynamics_factor"):
-        FrankyArmConfig(robot_ip="172.16.0.2", relative_dynamics_factor=0.0)
+        FrankyArmConfig(robot_ip="127.0.0.9", relative_dynamics_factor=0.0)
     with pytest.raises(ConfigError, match="robot_ip"):
         FrankyArmConfig(robot_ip="")
 

@@ -84,7 +84,7 @@ def test_store_from_a_newer_schema_is_refused(tmp_path, capsys):
 
 def test_real_camera_without_calibration_is_refused_before_connecting(tmp_path, capsys):
     out = tmp_path / "r.json"
-    err = _error(capsys, ["--robot-ip", "192.0.2.1", "--camera-serial", "0123", "--task", TASK,
+    err = _error(capsys, ["--robot-ip", "127.0.0.9", "--camera-serial", "0123", "--task", TASK,
                           "--calibration-dir", str(tmp_path / "cal"), "--out", str(tmp_path / "s"),
                           "--json", str(out)])
     assert f"no calibration at {tmp_path / 'cal' / '0123.yaml'}" in err and "racer_real.calibrate" in err
@@ -92,6 +92,6 @@ def test_real_camera_without_calibration_is_refused_before_connecting(tmp_path, 
 
 
 def test_sim_and_real_at_once_or_several_real_tasks_are_refused(tmp_path, capsys):
-    assert "not both" in _error(capsys, ["--sim", "--robot-ip", "192.0.2.1", "--out", str(tmp_path / "s")])
-    assert "one task at a time" in _error(capsys, ["--robot-ip", "192.0.2.1", "--camera-serial", "1",
+    assert "not both" in _error(capsys, ["--sim", "--robot-ip", "127.0.0.9", "--out", str(tmp_path / "s")])
+    assert "one task at a time" in _error(capsys, ["--robot-ip", "127.0.0.9", "--camera-serial", "1",
                                                    "--task", "all", "--out", str(tmp_path / "s")])
