@@ -1,8 +1,9 @@
 # RACER at CPU size: pretrain actor + supervisor on a sim store on this 2-core machine.
 #   python -m racer_real.train data/sim_aug --out runs/racer_sim
-# Measured here (2 shared cores, load ~5): the tiny actor (actor_tiny.yaml, 64 px x 3 views,
-# width 128) takes 1.4 s per batch-8 step with 1 torch thread and 7.9 s with 2, so threads are 1
-# and 2400 steps take ~55 min; the tiny supervisor adds ~0.2 s per batch-4 step. docs/training.md.
+# Measured here (2 cores): the tiny actor (actor_tiny.yaml, 64 px x 3 views, width 128) takes
+# 0.65-0.9 s per batch-8 step with 1 torch thread (7.9 s with 2 on a loaded machine), so threads
+# are 1 and 1500 steps take ~18 min; the supervisor epoch ~9 min. This recipe made the shipped
+# checkpoints/racer_sim_tiny (see its model_card.md). docs/training.md.
 name: racer_tiny
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
@@ -12,7 +13,7 @@ actor_overrides:
     checkpoint_every: 250
 supervisor_overrides:
   train:
-    epochs: 3
+    epochs: 1  # 185 steps, 8.6 min at 2.6 s/step (224 px); the shipped racer_sim_tiny used this
     batch_size: 8
     torch_threads: 1
 tasks: [open_drawer, pick_and_place_fruit, push_buttons, put_item_on_shelf]
