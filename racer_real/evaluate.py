@@ -30,6 +30,7 @@ from racer_real.cli import run_command
 from racer_real.errors import ConfigError, RacerError
 from racer_real.evaluation.protocol import EpisodeSpec, EvalConfig, plan_episodes
 from racer_real.evaluation.report import bar_chart, summarise, write_table
+from racer_real.serving.process import spawn_serve, stop_serve
 from racer_real.tasks import resolve_tasks
 
 DEFAULT_OUT = Path("out/eval")
@@ -81,29 +82,11 @@ def _free_port() -> int:
 
 
 def start_server(checkpoint: Path, log_path: Path) -> tuple[subprocess.Popen, str]:
-    """`python -m racer_real.serve` on a free loopback port; returns once it prints `ready`."""
+    """`python -m racer_real.serve` on a free loopback port, its stderr in `log_path`."""
     endpoint = f"tcp://127.0.0.1:{_free_port()}"
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    log = open(log_path, "w")
-    proc = subprocess.Popen([sys.executable, "-m", "racer_real.serve", "--checkpoint", str(checkpoint),
-                             "--bind", endpoint, "--insecure"], stdout=subprocess.PIPE, stderr=log, text=True)
-    deadline = time.time() + SERVER_START_TIMEOUT_S
-    while time.time() < deadline:
-        line = proc.stdout.readline()
-        if line.startswith("ready"):
-            return proc, endpoint
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    raise RacerError(f"the policy server for {checkpoint} did not start; see {log_path}")
-
-
-def stop_server(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+    with open(log_path, "w") as log:
+        return spawn_serve(checkpoint, endpoint, "--insecure", timeout_s=SERVER_START_TIMEOUT_S, stderr=log), endpoint
 
 
 def _worker(todo: mp.Queue, done: mp.Queue, endpoint: str, log_dir: str, scenario: str | None) -> None:
@@ -155,7 +138,7 @@ def run_variant(specs: list[EpisodeSpec], checkpoint: Path, out: Path, workers: 
             p.join(timeout=30)
             if p.is_alive():
                 p.kill()
-        stop_server(server)
+        stop_serve(server, graceful=True)
     return records
 
 

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import os
-import select
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,7 +11,7 @@ import numpy as np
 import yaml
 
 from racer_real.contracts import CameraIntrinsics, Observation
-from racer_real.serving import FixedWaypointBackend, FixedWaypointConfig
+from racer_real.serving import FixedWaypointBackend, FixedWaypointConfig, process
 
 REPO = Path(__file__).resolve().parents[2]
 # Small camera for most tests: the protocol does not care about the size, CI time does.
@@ -50,29 +47,11 @@ def write_checkpoint(folder: Path, **kw) -> Path:
 
 
 def spawn_serve(checkpoint: Path, endpoint: str, *extra: str, timeout_s: float = 30.0) -> subprocess.Popen:
-    """`python -m racer_real.serve` as a child process; returns once it printed its ready line."""
-    proc = subprocess.Popen([sys.executable, "-m", "racer_real.serve", "--checkpoint", str(checkpoint),
-                             "--bind", endpoint, *extra], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if not select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))[0]:
-            continue
-        line = proc.stdout.readline()
-        if line.startswith("ready"):
-            return proc
-        if not line and proc.poll() is not None:
-            raise RuntimeError(f"serve exited with {proc.returncode}: {proc.stderr.read()}")
-    proc.kill()
-    raise RuntimeError(f"serve did not get ready within {timeout_s} s")
+    return process.spawn_serve(checkpoint, endpoint, *extra, timeout_s=timeout_s, stderr=subprocess.PIPE, cwd=REPO)
 
 
 def stop_process(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.kill()
-    proc.wait(timeout=10)
-    for stream in (proc.stdout, proc.stderr):
-        stream.close()
+    process.stop_serve(proc, timeout_s=10)
 
 
 class RawPeer:
