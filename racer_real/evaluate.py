@@ -49,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="share of each task's episodes whose goal changes mid-episode (default 0.3)")
     parser.add_argument("--domain", choices=["sim", "real"], default="sim", help="clean twin or its real domain")
     parser.add_argument("--max-steps", type=int, default=20, help="motions per episode (default 20)")
+    parser.add_argument("--instructions", choices=["supervisor", "oracle", "human"], default="supervisor",
+                        help="who speaks to the actor: the checkpoint's supervisor (default); oracle = the twin's "
+                             "expert as a rich instruction every step (the actor alone); human = RACER+H, a scripted "
+                             "human replaces wrong supervisor instructions with simple correct ones")
     parser.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
                         help="episode worker processes (default: cores - 1)")
     parser.add_argument("--videos", type=int, default=2, help="captioned videos of the first N episodes per variant")
@@ -160,7 +164,7 @@ def _run(args) -> dict:
     tasks = resolve_tasks(args.task)
     config = EvalConfig(tasks=tasks, episodes=args.episodes, goal_change_fraction=args.goal_change_fraction,
                         seed_groups=tuple(args.seeds), max_steps=args.max_steps, domain=args.domain,
-                        protocol="unseen" if args.task == "unseen" else "regular")
+                        protocol="unseen" if args.task == "unseen" else "regular", instructions=args.instructions)
     args.out.mkdir(parents=True, exist_ok=True)
     results_path = args.out / "episodes.jsonl"
     previous = {}
@@ -187,7 +191,8 @@ def _run(args) -> dict:
     summary = summarise(records)
     preamble = (f"Closed-loop success (%) in the Drake twin, domain `{args.domain}`, {args.episodes} episodes per "
                 f"task and seed group, seed groups {list(args.seeds)}, goal change in the last "
-                f"{args.goal_change_fraction:.0%} of each task's episodes; mean ± std over seed groups.")
+                f"{args.goal_change_fraction:.0%} of each task's episodes; instructions from the "
+                f"{args.instructions}; mean ± std over seed groups.")
     table = write_table(summary, tasks, args.out / "results.md", preamble)
     chart = bar_chart(summary, tasks, args.out / "results.png", f"success in the twin ({args.domain} domain)")
     print((args.out / "results.md").read_text())

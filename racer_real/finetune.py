@@ -36,7 +36,7 @@ def _run(args) -> dict:
     from racer_real.training.pipeline import finetune
 
     report = finetune(recipe_from_args(args), args.store, args.out, from_sim=None if args.scratch else args.from_sim,
-                      stop_after=args.stop_after, progress=not args.no_progress)
+                      stop_after=args.stop_after, progress=not args.no_progress, part=args.part)
     return summarise(report)
 
 

@@ -19,6 +19,7 @@ class EvalConfig:
     max_steps: int = 20  # motions per episode
     domain: str = "sim"  # "sim" (clean twin) or "real" (the twin's shifted real domain)
     protocol: str = "regular"  # "regular" (goal change included) or "unseen" (held-out tasks)
+    instructions: str = "supervisor"  # supervisor | oracle (the expert's rich instruction) | human (RACER+H)
 
     def __post_init__(self):
         if self.episodes < 1 or self.max_steps < 1:
@@ -27,6 +28,8 @@ class EvalConfig:
             raise ConfigError(f"--goal-change-fraction must lie in [0, 1], got {self.goal_change_fraction}")
         if self.domain not in ("sim", "real"):
             raise ConfigError(f"--domain must be sim or real, got {self.domain!r}")
+        if self.instructions not in ("supervisor", "oracle", "human"):
+            raise ConfigError(f"--instructions must be supervisor, oracle or human, got {self.instructions!r}")
         if not self.seed_groups:
             raise ConfigError("--seeds needs at least one seed group")
 
@@ -41,10 +44,12 @@ class EpisodeSpec:
     goal_change: bool
     domain: str
     max_steps: int
+    instructions: str = "supervisor"
 
     @property
     def key(self) -> str:
-        return f"{self.variant}|{self.domain}|{self.task}|{self.seed_group}|{self.index}"
+        source = "" if self.instructions == "supervisor" else f"|{self.instructions}"
+        return f"{self.variant}|{self.domain}{source}|{self.task}|{self.seed_group}|{self.index}"
 
 
 def plan_episodes(config: EvalConfig, variants: list[str]) -> list[EpisodeSpec]:
@@ -57,5 +62,6 @@ def plan_episodes(config: EvalConfig, variants: list[str]) -> list[EpisodeSpec]:
                 for k in range(config.episodes):
                     specs.append(EpisodeSpec(variant=variant, task=task, seed_group=group, index=k,
                                              seed=group * SEED_STRIDE + k, goal_change=k >= config.episodes - n_change,
-                                             domain=config.domain, max_steps=config.max_steps))
+                                             domain=config.domain, max_steps=config.max_steps,
+                                             instructions=config.instructions))
     return specs

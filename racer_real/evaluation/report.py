@@ -16,7 +16,10 @@ def summarise(records: list[dict]) -> dict:
     """{variant: {task: {episodes, successes, rate_mean, rate_std, goal_change: {...}}, "average": ...}}"""
     by = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))  # variant -> task -> group -> [success]
     changes = defaultdict(lambda: defaultdict(list))
+    interventions, motions = defaultdict(int), defaultdict(int)
     for r in records:
+        interventions[r["variant"]] += int(r.get("interventions") or 0)
+        motions[r["variant"]] += int(r.get("motions") or 0)
         by[r["variant"]][r["task"]][r["seed_group"]].append(bool(r["success"]))
         if r["goal_change"]:
             changes[r["variant"]][r["task"]].append(bool(r["success"]))
@@ -35,14 +38,18 @@ def summarise(records: list[dict]) -> dict:
         group_avgs = [np.mean(v) for _, v in sorted(averages.items())]
         all_gc = [s for t in changes[variant].values() for s in t]
         out["average"] = {"rate_mean": float(np.mean(group_avgs)), "rate_std": float(np.std(group_avgs)),
-                          "goal_change_rate": float(100.0 * np.mean(all_gc)) if all_gc else None}
+                          "goal_change_rate": float(100.0 * np.mean(all_gc)) if all_gc else None,
+                          # RACER+H: the share of executed steps whose instruction the scripted human gave
+                          "intervention_rate": (float(100.0 * interventions[variant] / motions[variant])
+                                                if interventions[variant] and motions[variant] else None)}
         summary[variant] = out
     return summary
 
 
 def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
-    header = "| variant | " + " | ".join(tasks) + " | average | goal change |"
-    lines = [header, "|" + "---|" * (len(tasks) + 3)]
+    helped = any(row["average"].get("intervention_rate") is not None for row in summary.values())
+    header = "| variant | " + " | ".join(tasks) + " | average | goal change |" + (" interventions |" if helped else "")
+    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped)]
     for variant, row in summary.items():
         cells = []
         for task in tasks:
@@ -50,7 +57,11 @@ def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
             cells.append("–" if t is None else f"{t['rate_mean']:.1f} ± {t['rate_std']:.1f} ({t['successes']}/{t['episodes']})")
         avg = row["average"]
         gc = "–" if avg["goal_change_rate"] is None else f"{avg['goal_change_rate']:.1f}"
-        lines.append(f"| {variant} | " + " | ".join(cells) + f" | {avg['rate_mean']:.1f} ± {avg['rate_std']:.1f} | {gc} |")
+        line = f"| {variant} | " + " | ".join(cells) + f" | {avg['rate_mean']:.1f} ± {avg['rate_std']:.1f} | {gc} |"
+        if helped:
+            rate = avg.get("intervention_rate")
+            line += " – |" if rate is None else f" {rate:.1f}% |"
+        lines.append(line)
     return "\n".join(lines) + "\n"
 
 

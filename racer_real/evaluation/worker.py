@@ -23,6 +23,7 @@ class WorkerState:
 
     stations: dict = dataclasses.field(default_factory=dict)
     clients: dict = dataclasses.field(default_factory=dict)
+    instructors: dict = dataclasses.field(default_factory=dict)  # mode -> ExpertInstructor
 
 
 def _station(state: WorkerState, task: str, domain: str, scenario_path: str | None):
@@ -43,6 +44,16 @@ def _client(state: WorkerState, endpoint: str, timeout_s: float):
         client.handshake()
         state.clients[endpoint] = client
     return state.clients[endpoint]
+
+
+def _instructor(state: WorkerState, mode: str, scenario_path: str | None):
+    from racer_real.evaluation.instructor import ExpertInstructor
+
+    if mode == "supervisor":
+        return None
+    if mode not in state.instructors:
+        state.instructors[mode] = ExpertInstructor(mode, scenario_path)
+    return state.instructors[mode]
 
 
 def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: Path, scenario_path: str | None,
@@ -67,16 +78,22 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     bounds: SceneBounds = station.scenario.bounds
     validator = WaypointValidator(SafetyConfig(workspace=bounds))
     client = _client(state, endpoint, timeout_s)
+    instructor = _instructor(state, spec.instructions, scenario_path)
+    if instructor is not None:
+        instructor.start(env)
     with EpisodeLog(log_dir, spec.task, env.episode_id) as log:
         result = RobotLoop(env, client, validator, ScriptedConsole(script), log,
-                           LoopConfig(max_steps=spec.max_steps)).run()
+                           LoopConfig(max_steps=spec.max_steps), instructor=instructor).run()
     return {**dataclasses.asdict(spec), "key": spec.key, "goal": env.goal, "new_goal": new_goal,
             "success": bool(result.success), "outcome": result.outcome.value, "motions": result.motions,
-            "holds": result.holds, "message": result.message, "log_folder": result.log_folder,
-            "wall_s": round(time.time() - t0, 2)}
+            "holds": result.holds, "interventions": result.interventions, "message": result.message,
+            "log_folder": result.log_folder, "wall_s": round(time.time() - t0, 2)}
 
 
 def close(state: WorkerState) -> None:
     for client in state.clients.values():
         client.__exit__(None, None, None)
     state.clients.clear()
+    for instructor in state.instructors.values():
+        instructor.close()
+    state.instructors.clear()

@@ -64,6 +64,7 @@ class EpisodeResult:
     motions: int  # waypoints executed
     requests: int  # step requests sent
     holds: int  # times the arm was told to hold because no usable reply came
+    interventions: int = 0  # supervisor instructions the instructor replaced (RACER+H)
     message: str = ""
     step_timings_ms: list[dict] = dataclasses.field(default_factory=list)
     log_folder: str | None = None
@@ -76,9 +77,12 @@ class EpisodeResult:
 
 class RobotLoop:
     def __init__(self, environment: Environment, client, validator: WaypointValidator, console: Console,
-                 log: EpisodeLog | None = None, config: LoopConfig = LoopConfig()):
+                 log: EpisodeLog | None = None, config: LoopConfig = LoopConfig(), instructor=None):
+        """`instructor` (the twin's scripted instructor, `racer_real.evaluation.instructor`) may give
+        each step's instruction itself (`before_step`) or correct the supervisor's (`review`, RACER+H)."""
         self.env, self.client, self.validator = environment, client, validator
         self.console, self.log, self.config = console, log, config
+        self.instructor = instructor
 
     def _event(self, kind: str, **fields) -> None:
         if self.log is not None:
@@ -124,6 +128,8 @@ class RobotLoop:
                     return
             t0 = time.perf_counter()
             observation = self.env.observe()
+            if override is None and self.instructor is not None:
+                override = self.instructor.before_step(observation, r.goal)
             t_obs = time.perf_counter()
             r.requests += 1
             try:
@@ -154,6 +160,15 @@ class RobotLoop:
                 return
             t_reply = time.perf_counter()
             rejections, last_contact = 0, time.monotonic()
+            if override is None and self.instructor is not None:
+                correction = self.instructor.review(observation, r.goal, reply.instruction)
+                if correction:  # ask again with the human's instruction (a new request: nothing is resent)
+                    r.interventions += 1
+                    self._event("intervention", supervisor_instruction=reply.instruction, instruction=correction,
+                                request_id=reply.request_id)
+                    self.console.say(f"[human] {correction}  (instead of: {reply.instruction})")
+                    override = correction
+                    continue
             record = {"index": r.motions, "request_id": reply.request_id, "goal": r.goal,
                       "prev_instruction": prev_instruction, "operator_instruction": override,
                       "assessment": reply.assessment, "instruction": reply.instruction,
@@ -189,6 +204,8 @@ class RobotLoop:
                 self._event("arm_error", reason=str(e), request_id=reply.request_id)
                 return
             r.motions += 1
+            if self.instructor is not None:
+                self.instructor.executed(observation, waypoint)
             record["motion"] = {"status": motion.status.value, "position_error_m": motion.position_error_m,
                                 "rotation_error_deg": motion.rotation_error_deg, "duration_s": motion.duration_s}
             r.step_timings_ms.append(self._log_step(record, observation, t0, t_obs, t_reply, reply, t_valid,

@@ -159,7 +159,8 @@ class ScriptedExpertBackend(PolicyBackend):
             self._plans.popitem(last=False)
         return plan
 
-    def _matches(self, obs: Observation, waypoint: Waypoint) -> bool:
+    def reached(self, obs: Observation, waypoint: Waypoint) -> bool:
+        """The observed end effector has reached `waypoint` (pose within the tolerances, same gripper state)."""
         X = obs.X_BaseEE
         return (obs.gripper_open == waypoint.gripper_open
                 and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
@@ -170,7 +171,7 @@ class ScriptedExpertBackend(PolicyBackend):
         backwards). First, not furthest: plans revisit poses (above a button before and after pressing
         it), and jumping to the last visit would skip the press."""
         for j in range(plan.next_index, len(plan.keyframes)):
-            if self._matches(obs, plan.keyframes[j]):
+            if self.reached(obs, plan.keyframes[j]):
                 plan.next_index = j + 1
                 return
 

@@ -16,6 +16,9 @@ def add_training_args(parser: argparse.ArgumentParser, default_recipe: str) -> N
     parser.add_argument("--stop-after", type=int, metavar="STEP",
                         help="stop the actor at this step (resumable: run again without it to finish)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars (logs only)")
+    parser.add_argument("--part", choices=["both", "actor", "supervisor"], default="both",
+                        help="train only the actor or only the supervisor (run both at once, e.g. one per core, "
+                             "into the same --out); default both, actor first")
 
 
 def recipe_from_args(args):

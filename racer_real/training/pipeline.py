@@ -20,6 +20,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from racer_real.actor.checkpoint import load_checkpoint, load_train_state, save_checkpoint
@@ -50,23 +51,38 @@ class TrainingReport:
     card: dict  # the model card (also in out_dir/model_card.json)
 
 
+def spread(items: list, n: int) -> list:
+    """`n` items evenly spaced through `items` (all when fewer): validation sees every held-out
+    episode and phase, not just the first episode's steps."""
+    if len(items) <= n:
+        return list(items)
+    return [items[i] for i in np.linspace(0, len(items) - 1, n).round().astype(int)]
+
+
 def _rank() -> int:
     return int(os.environ.get("RANK", "0"))
 
 
+PARTS = ("both", "actor", "supervisor")
+
+
 def pretrain(recipe: Recipe, store: str | Path, out_dir: str | Path, *, stop_after: int | None = None,
-             progress: bool = True) -> TrainingReport:
-    """Train actor and supervisor from random weights on `store` (a sim store, usually augmented)."""
+             progress: bool = True, part: str = "both") -> TrainingReport:
+    """Train actor and supervisor from random weights on `store` (a sim store, usually augmented).
+
+    `part` trains one of them only, so the two can train at once (two processes, two cores or
+    machines) into the same folder; the folder is servable once both are done."""
     return _run(recipe, store, out_dir, "pretrain", recipe.actor(), recipe.supervisor() if recipe.has_supervisor
-                else None, None, stop_after, progress)
+                else None, None, stop_after, progress, part)
 
 
 def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim: str | Path | None,
-             stop_after: int | None = None, progress: bool = True) -> TrainingReport:
+             stop_after: int | None = None, progress: bool = True, part: str = "both") -> TrainingReport:
     """Fine-tune the checkpoint `from_sim` on `store` (None: the same recipe from scratch, the comparison)."""
     if from_sim is None:
         return _run(recipe, store, out_dir, "finetune_scratch", recipe.actor(scratch=True),
-                    recipe.supervisor(scratch=True) if recipe.has_supervisor else None, None, stop_after, progress)
+                    recipe.supervisor(scratch=True) if recipe.has_supervisor else None, None, stop_after, progress,
+                    part)
     sim = RacerCheckpoint(from_sim).check()
     if Path(from_sim).resolve() == Path(out_dir).resolve():
         raise ConfigError("finetune --out must differ from --from-sim: the sim checkpoint is kept as it is")
@@ -82,31 +98,42 @@ def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim
         saved = load_yaml_file(SupervisorConfig, sim.supervisor_dir / CONFIG_FILE)
         supervisor = recipe.adapt_supervisor(saved, str(sim.supervisor_dir.resolve()))
     return _run(recipe, store, out_dir, "finetune_from_sim", recipe.adapt_actor(sim_actor), supervisor,
-                sim, stop_after, progress)
+                sim, stop_after, progress, part)
 
 
 def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, supervisor_config, sim,
-         stop_after: int | None, progress: bool) -> TrainingReport:
+         stop_after: int | None, progress: bool, part: str = "both") -> TrainingReport:
+    if part not in PARTS:
+        raise ConfigError(f"--part must be one of {PARTS}, got {part!r}")
+    if part == "supervisor" and supervisor_config is None:
+        raise ConfigError(f"recipe {recipe.name} trains no supervisor (supervisor_config: ''): nothing for --part supervisor")
     out = RacerCheckpoint(out_dir)
     out.root.mkdir(parents=True, exist_ok=True)
     with torch_threads(recipe.torch_threads):
         t0 = time.perf_counter()
         split = load_split(store, recipe)
         train, val = (actor_samples(split.train, actor_config, recipe),
-                      actor_samples(split.validation, actor_config, recipe)[:recipe.validation_samples])
+                      spread(actor_samples(split.validation, actor_config, recipe), recipe.validation_samples))
         if not train:
             raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
         actor_config = _with_epochs(actor_config, recipe, len(train))
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
-        actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
-        finished = actor["step"] >= actor_config.train.steps
-        metrics, wall = {"actor": actor["metrics"]}, {"data": data_s, "actor": actor["wall_s"]}
-        sup_counts = {}
-        if finished and supervisor_config is not None and _rank() == 0:
+        previous = out.card() if part != "both" else {}  # the other part's results, when it ran on its own
+        metrics, wall = dict(previous.get("metrics", {})), {**previous.get("wall_time_s", {}), "data": data_s}
+        if part == "supervisor":
+            actor = _actor_on_disk(out)
+            metrics.setdefault("actor", {})
+        else:
+            actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
+            metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
+        actor_done = actor["step"] >= actor_config.train.steps
+        sup_counts = {k: v for k, v in previous.get("data", {}).items() if k.startswith("supervisor_")}
+        if supervisor_config is not None and _rank() == 0 and (part == "supervisor" or (part == "both" and actor_done)):
             sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
             metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
             sup_counts = sup["counts"]
+        finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
                 "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(train),
                          "actor_validation_samples": len(val), **sup_counts},
@@ -120,6 +147,13 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
             out.write_card(card)
     return TrainingReport(out_dir=out.root, mode=mode, actor_start_step=actor["start"], actor_step=actor["step"],
                           actor_total_steps=actor_config.train.steps, finished=finished, card=card)
+
+
+def _actor_on_disk(out: RacerCheckpoint) -> dict:
+    """The actor's progress in `out` without training it (--part supervisor)."""
+    state = load_train_state(out.actor_dir)
+    step = 0 if state is None else int(state["step"])
+    return {"start": step, "step": step, "wall_s": 0.0, "metrics": {}}
 
 
 def _with_epochs(config: ActorConfig, recipe: Recipe, n_samples: int) -> ActorConfig:
@@ -188,7 +222,7 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
         raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
                            f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
     result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress)
-    val = supervisor_samples(split.validation, recipe)[:recipe.supervisor_validation_samples]
+    val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
     names = tuple(sorted({o.name for e in split.validation for o in e.info.scene_objects}))
     metrics = {"final_train_loss": sum(result.losses[-20:]) / len(result.losses[-20:]) if result.losses
                else float("nan"), "steps": result.steps, "resumed_from_step": result.resumed_from_step,

@@ -25,3 +25,17 @@ def test_resume_continues_from_the_step_it_stopped_at(store, tmp_path):
     assert all((a[k] == b[k]).all() for k in a), "a resumed run must take the same steps as an uninterrupted one"
     again = pretrain(recipe, store, tmp_path / "whole", progress=False)  # finished: nothing left to do
     assert (again.actor_start_step, again.actor_step) == (6, 6)
+
+
+def test_parts_train_separately_into_one_folder_servable_when_both_are_done(store, tmp_path):
+    recipe = load_recipe(write_recipe(tmp_path / "r", "parts"))
+    out = tmp_path / "parts"
+    sup = pretrain(recipe, store, out, progress=False, part="supervisor")
+    assert sup.actor_step == 0 and not sup.finished and not (out / "backend.yaml").exists()
+    assert not (out / "actor" / "model.safetensors").exists()  # the supervisor part leaves the actor alone
+    assert "assessment_accuracy" in sup.card["metrics"]["supervisor"]
+    actor = pretrain(recipe, store, out, progress=False, part="actor")
+    assert actor.finished and (out / "backend.yaml").is_file()
+    card = json.loads((out / "model_card.json").read_text())
+    assert {"actor", "supervisor"} <= set(card["metrics"]) and card["metrics"]["actor"]["validation_history"]
+    assert "supervisor" in card["wall_time_s"] and "actor" in card["wall_time_s"]

@@ -1,0 +1,108 @@
+"""The evaluation's scripted instructor: the twin's expert, put into words (`evaluate --instructions`).
+
+- ``oracle``: every step's instruction is the template annotator's rich instruction for the move
+  from the current state to the scripted expert's next keyframe, with a failure analysis when the
+  last motion missed the keyframe it was asked for: the language the actor was trained on, for
+  measuring the actor alone. The supervisor is not asked (an operator instruction overrides it).
+- ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
+  when its directions, gripper action or target objects disagree with the expert's (read back by
+  `racer_real.language.semantics`, the supervisor's accuracy measure), replaces it with a simple
+  correct one, as the paper's humans did. The robot loop counts the interventions.
+
+The expert plans in its own twin of the episode (`ScriptedExpertBackend`, rebuilt from the seed and
+variation), so goal changes replan from the keyframes the robot reached, as with `serve` of a
+scripted expert. Only the twin has an expert: there is no instructor on hardware.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+from racer_real.annotation.context import step_contexts
+from racer_real.annotation.template import rich_instructions, simple_instruction, step_rng
+from racer_real.contracts import Observation, Waypoint
+from racer_real.dataset import Episode, EpisodeInfo, Step
+from racer_real.errors import ConfigError
+from racer_real.language.heuristic import as_waypoint, failure_reason
+from racer_real.language.semantics import instructions_agree
+from racer_real.serving.expert_backend import ScriptedExpertBackend, ScriptedExpertConfig
+from racer_real.serving.protocol import StepRequest
+
+logger = logging.getLogger(__name__)
+
+INSTRUCTION_SOURCES = ("supervisor", "oracle", "human")
+
+
+class ExpertInstructor:
+    """One per evaluation worker; `start` it for every episode."""
+
+    def __init__(self, mode: str, scenario_path: str | None = None, seed: int = 0):
+        if mode not in ("oracle", "human"):
+            raise ConfigError(f"instructor mode must be 'oracle' or 'human', got {mode!r}")
+        self.mode = mode
+        self.seed = seed
+        self.expert = ScriptedExpertBackend(ScriptedExpertConfig(), scenario_path)
+        self._station = None
+        self._sim_episode = None
+        self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
+        self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
+
+    def start(self, environment) -> None:
+        """A new episode in `environment` (a `SimEnvironment`)."""
+        self._station = environment.station
+        self._sim_episode = environment.sim_episode()
+        self._history, self._asked = [], None
+
+    # ---------------------------------------------------------------- what the robot loop calls
+    def before_step(self, observation: Observation, goal: str) -> str | None:
+        """The instruction to send with this step's request (oracle), or None to let the supervisor speak."""
+        if self.mode != "oracle":
+            return None
+        texts = self._texts(observation, goal)
+        return None if texts is None else texts[0]
+
+    def review(self, observation: Observation, goal: str, instruction: str) -> str | None:
+        """The scripted human's correction of the supervisor's `instruction`, or None when it is right."""
+        if self.mode != "human":
+            return None
+        texts = self._texts(observation, goal)
+        if texts is None:
+            return None
+        rich, simple = texts
+        names = [o.name for o in self._objects()]
+        return None if instructions_agree(instruction, rich, names) else simple
+
+    def executed(self, observation: Observation, waypoint: Waypoint) -> None:
+        """The loop executed `waypoint` from `observation`."""
+        self._history.append(Step.from_observation(observation, waypoint))
+
+    # ---------------------------------------------------------------- internals
+    def _objects(self):
+        return tuple(self._station.task.scene_objects(self._station))
+
+    def _texts(self, observation: Observation, goal: str) -> tuple[str, str] | None:
+        """(rich, simple) instruction of the expert's next move from `observation`; None when the
+        expert has nothing left to do (the task predicate decides then)."""
+        request = StepRequest(request_id="instructor", session=self._sim_episode.episode_id, deadline_s=math.inf,
+                              goal=goal, prev_instruction="", operator_instruction=None, observation=observation,
+                              episode=self._sim_episode)
+        reply = self.expert.step(request)
+        if reply.waypoint is None:
+            return None
+        reason = ""
+        if self._asked is not None and not self.expert.reached(observation, self._asked):
+            reason = failure_reason(as_waypoint(observation), self._asked) or ""
+        self._asked = reply.waypoint
+        current = Step.from_observation(observation, reply.waypoint, failure_reason=reason)
+        objects = self._objects()
+        episode = Episode(info=EpisodeInfo(task=self._sim_episode.task, goal=goal), steps=(*self._history, current))
+        contexts = step_contexts(episode, objects)
+        ctx, prev = contexts[-1], (contexts[-2] if len(contexts) > 1 else None)
+        rng = step_rng(self.seed, self._sim_episode.episode_id, ctx.index)
+        rich, _ = rich_instructions(ctx, objects, rng, prev)
+        return rich, simple_instruction(ctx)
+
+    def close(self) -> None:
+        self.expert.close()
+

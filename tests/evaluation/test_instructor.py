@@ -1,0 +1,61 @@
+"""The evaluation's scripted instructor, driven in the twin by an arm that does what it is told."""
+
+import numpy as np
+
+from racer_real.contracts import Waypoint
+from racer_real.evaluation.instructor import ExpertInstructor
+from racer_real.language.semantics import read_instruction
+from racer_real.runtime.environment import SimEnvironment
+from racer_real.station import DrakeStation, load_scenario
+
+TASK, SEED = "pick_and_place_fruit", 0  # banana -> green tray, 5 expert motions
+
+
+def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss():
+    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
+    station.reset(seed=SEED)
+    env = SimEnvironment(station, episode_id="instructor-test")
+    names = [o.name for o in station.task.scene_objects(station)]
+    oracle = ExpertInstructor("oracle")
+    oracle.start(env)
+    texts, missed = [], False
+    for _ in range(12):
+        obs = env.observe()
+        text = oracle.before_step(obs, env.goal)
+        assert text, "the expert still has keyframes before success"
+        texts.append(text)
+        target = oracle._asked
+        if not missed and not target.gripper_open:  # miss the grasp once: 4 cm short, fingers stay open
+            missed = True
+            target = Waypoint(position=target.position + np.array([0.0, 0.0, 0.04]), quat_xyzw=target.quat_xyzw,
+                              gripper_open=True, ignore_collision=target.ignore_collision)
+        station.arm.execute(target)
+        oracle.executed(obs, target)
+        if station.task_success():
+            break
+    assert station.task_success(), texts
+    assert len(texts) == 6  # 5 expert motions plus the repeated grasp
+    assert all(len(t.split()) >= 8 for t in texts)  # rich, not a bare direction
+    assert any("banana" in t for t in texts) and any("tray" in t for t in texts)
+    # The step after the miss carries a failure analysis and asks for the grasp again.
+    miss = next(i for i, t in enumerate(texts) if read_instruction(t, names).gripper == "close")
+    assert read_instruction(texts[miss + 1], names).gripper == "close"
+    assert len(texts[miss + 1]) > len(texts[miss])  # the same move, now with what went wrong first
+    oracle.close()
+
+
+def test_scripted_human_corrects_only_a_wrong_supervisor_instruction():
+    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
+    station.reset(seed=SEED)
+    env = SimEnvironment(station, episode_id="human-test")
+    human, oracle = ExpertInstructor("human"), ExpertInstructor("oracle")
+    human.start(env)
+    oracle.start(env)
+    obs = env.observe()
+    assert human.before_step(obs, env.goal) is None  # RACER+H: the supervisor speaks first
+    right = oracle.before_step(obs, env.goal)
+    assert human.review(obs, env.goal, right) is None
+    correction = human.review(obs, env.goal, "Move up significantly and open the gripper to leave the lemon.")
+    assert correction and len(correction.split()) <= 6  # a simple instruction, as the paper's humans gave
+    human.close()
+    oracle.close()
