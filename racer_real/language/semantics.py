@@ -44,7 +44,13 @@ def read_instruction(text: str, object_names: tuple[str, ...] | list[str] = ()) 
 
 
 def instructions_agree(generated: str, annotated: str, object_names: tuple[str, ...] | list[str] = ()) -> bool:
-    """Same directions, same gripper action and same target objects (the issue's agreement measure)."""
+    """Same directions, same gripper action and the right objects (the supervisor's accuracy measure).
+
+    Objects agree when the generated text names only objects the annotation names, and at least one
+    of them when the annotation names any. Not set equality: rich annotations mention extra objects
+    at random for variety ("the lemon next to the bowl", "The gripper holds the apple. ..."), which
+    no model can guess; naming a wrong object or none at all still disagrees."""
     a = read_instruction(generated, object_names)
     b = read_instruction(annotated, object_names)
-    return a == b
+    objects_agree = a.objects <= b.objects and (bool(a.objects) or not b.objects)
+    return a.directions == b.directions and a.gripper == b.gripper and objects_agree

@@ -12,3 +12,13 @@ def test_agreement_needs_same_direction_gripper_and_object():
     assert instructions_agree("Move forward to the red apple.", "Go forwards a bit towards the red apple.", names)
     assert not instructions_agree("Move forward to the red apple.", "Move backward to the red apple.", names)
     assert not instructions_agree("Move forward to the red apple.", "Move forward to the green pear.", names)
+
+
+def test_objects_agree_when_the_generated_ones_are_among_the_annotated():
+    names = ["lemon", "blue bowl", "apple"]
+    annotated = "Move down a little to reach the lemon next to the blue bowl."
+    assert instructions_agree("Move down slightly to reach the lemon.", annotated, names)  # the random extra
+    assert not instructions_agree("Move down slightly to reach the apple.", annotated, names)  # a wrong one
+    assert not instructions_agree("Move down slightly.", annotated, names)  # no object at all
+    assert not instructions_agree("Move down to the lemon near the apple.", annotated, names)  # a wrong extra
+    assert instructions_agree("Move up.", "Move up a lot.", names)  # nothing named on either side
