@@ -139,6 +139,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, fsync: bool = True)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; the result should read like any file the user writes
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             if fsync:
@@ -154,6 +155,12 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, fsync: bool = True)
             os.fsync(dir_fd)
         finally:
             os.close(dir_fd)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_text(path: str | os.PathLike, text: str, fsync: bool = True) -> None:
