@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="who speaks to the actor: the checkpoint's supervisor (default); oracle = the twin's "
                              "expert as a rich instruction every step (the actor alone); human = RACER+H, a scripted "
                              "human replaces wrong supervisor instructions with simple correct ones")
+    parser.add_argument("--reach-tolerance", type=float, nargs=2, default=[0.02, 6.0], metavar=("M", "DEG"),
+                        help="oracle / human: an expert keyframe counts as reached within M metres and DEG degrees "
+                             "(same gripper state); short of it the instructor asks for it again (default 0.02 6)")
     parser.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
                         help="episode worker processes (default: cores - 1)")
     parser.add_argument("--videos", type=int, default=2, help="captioned videos of the first N episodes per variant")
@@ -164,7 +167,8 @@ def _run(args) -> dict:
     tasks = resolve_tasks(args.task)
     config = EvalConfig(tasks=tasks, episodes=args.episodes, goal_change_fraction=args.goal_change_fraction,
                         seed_groups=tuple(args.seeds), max_steps=args.max_steps, domain=args.domain,
-                        protocol="unseen" if args.task == "unseen" else "regular", instructions=args.instructions)
+                        protocol="unseen" if args.task == "unseen" else "regular", instructions=args.instructions,
+                        reach_tolerance=tuple(args.reach_tolerance))
     args.out.mkdir(parents=True, exist_ok=True)
     results_path = args.out / "episodes.jsonl"
     previous = {}

@@ -37,12 +37,17 @@ INSTRUCTION_SOURCES = ("supervisor", "oracle", "human")
 class ExpertInstructor:
     """One per evaluation worker; `start` it for every episode."""
 
-    def __init__(self, mode: str, scenario_path: str | None = None, seed: int = 0):
+    def __init__(self, mode: str, scenario_path: str | None = None, seed: int = 0,
+                 reach_tolerance: tuple[float, float] = (0.02, 6.0)):
+        """`reach_tolerance` (metres, degrees): how close the arm must come to an expert keyframe for
+        the instructor to move on to the next one; short of it, the next instruction asks again."""
         if mode not in ("oracle", "human"):
             raise ConfigError(f"instructor mode must be 'oracle' or 'human', got {mode!r}")
         self.mode = mode
         self.seed = seed
-        self.expert = ScriptedExpertBackend(ScriptedExpertConfig(), scenario_path)
+        metres, degrees = reach_tolerance
+        self.expert = ScriptedExpertBackend(
+            ScriptedExpertConfig(reach_tolerance_m=metres, reach_tolerance_deg=degrees), scenario_path)
         self._station = None
         self._sim_episode = None
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)

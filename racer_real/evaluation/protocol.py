@@ -20,6 +20,8 @@ class EvalConfig:
     domain: str = "sim"  # "sim" (clean twin) or "real" (the twin's shifted real domain)
     protocol: str = "regular"  # "regular" (goal change included) or "unseen" (held-out tasks)
     instructions: str = "supervisor"  # supervisor | oracle (the expert's rich instruction) | human (RACER+H)
+    # The instructor counts an expert keyframe as reached within this distance / angle (same gripper state).
+    reach_tolerance: tuple[float, float] = (0.02, 6.0)
 
     def __post_init__(self):
         if self.episodes < 1 or self.max_steps < 1:
@@ -30,6 +32,8 @@ class EvalConfig:
             raise ConfigError(f"--domain must be sim or real, got {self.domain!r}")
         if self.instructions not in ("supervisor", "oracle", "human"):
             raise ConfigError(f"--instructions must be supervisor, oracle or human, got {self.instructions!r}")
+        if not (self.reach_tolerance[0] > 0 and self.reach_tolerance[1] > 0):
+            raise ConfigError(f"--reach-tolerance needs a positive distance and angle, got {self.reach_tolerance}")
         if not self.seed_groups:
             raise ConfigError("--seeds needs at least one seed group")
 
@@ -45,10 +49,13 @@ class EpisodeSpec:
     domain: str
     max_steps: int
     instructions: str = "supervisor"
+    reach_tolerance: tuple[float, float] = (0.02, 6.0)
 
     @property
     def key(self) -> str:
         source = "" if self.instructions == "supervisor" else f"|{self.instructions}"
+        if self.instructions != "supervisor" and tuple(self.reach_tolerance) != (0.02, 6.0):
+            source += f"@{self.reach_tolerance[0]:g}m{self.reach_tolerance[1]:g}deg"
         return f"{self.variant}|{self.domain}{source}|{self.task}|{self.seed_group}|{self.index}"
 
 
@@ -63,5 +70,6 @@ def plan_episodes(config: EvalConfig, variants: list[str]) -> list[EpisodeSpec]:
                     specs.append(EpisodeSpec(variant=variant, task=task, seed_group=group, index=k,
                                              seed=group * SEED_STRIDE + k, goal_change=k >= config.episodes - n_change,
                                              domain=config.domain, max_steps=config.max_steps,
-                                             instructions=config.instructions))
+                                             instructions=config.instructions,
+                                             reach_tolerance=tuple(config.reach_tolerance)))
     return specs

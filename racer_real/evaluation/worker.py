@@ -23,7 +23,7 @@ class WorkerState:
 
     stations: dict = dataclasses.field(default_factory=dict)
     clients: dict = dataclasses.field(default_factory=dict)
-    instructors: dict = dataclasses.field(default_factory=dict)  # mode -> ExpertInstructor
+    instructors: dict = dataclasses.field(default_factory=dict)  # (mode, reach tolerance) -> ExpertInstructor
 
 
 def _station(state: WorkerState, task: str, domain: str, scenario_path: str | None):
@@ -46,14 +46,15 @@ def _client(state: WorkerState, endpoint: str, timeout_s: float):
     return state.clients[endpoint]
 
 
-def _instructor(state: WorkerState, mode: str, scenario_path: str | None):
+def _instructor(state: WorkerState, spec: EpisodeSpec, scenario_path: str | None):
     from racer_real.evaluation.instructor import ExpertInstructor
 
-    if mode == "supervisor":
+    if spec.instructions == "supervisor":
         return None
-    if mode not in state.instructors:
-        state.instructors[mode] = ExpertInstructor(mode, scenario_path)
-    return state.instructors[mode]
+    key = (spec.instructions, tuple(spec.reach_tolerance))
+    if key not in state.instructors:
+        state.instructors[key] = ExpertInstructor(spec.instructions, scenario_path, reach_tolerance=key[1])
+    return state.instructors[key]
 
 
 def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: Path, scenario_path: str | None,
@@ -78,7 +79,7 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     bounds: SceneBounds = station.scenario.bounds
     validator = WaypointValidator(SafetyConfig(workspace=bounds))
     client = _client(state, endpoint, timeout_s)
-    instructor = _instructor(state, spec.instructions, scenario_path)
+    instructor = _instructor(state, spec, scenario_path)
     if instructor is not None:
         instructor.start(env)
     with EpisodeLog(log_dir, spec.task, env.episode_id) as log:
