@@ -41,8 +41,11 @@ def summarise(report) -> dict:
     print(f"  wall time: { {k: round(v, 1) for k, v in card['wall_time_s'].items()} }")
     if report.finished:
         print(f"checkpoint: {report.out_dir} (serve it: python -m racer_real.serve --checkpoint {report.out_dir})")
+    elif report.actor_step < report.actor_total_steps:
+        print(f"the actor is at step {report.actor_step} of {report.actor_total_steps}: run the same command without "
+              "--stop-after (and with --part actor or both) to continue")
     else:
-        print(f"stopped early; continue with the same command without --stop-after (resumes at {report.actor_step})")
+        print("the actor is done but the supervisor is not: run the same command with --part supervisor (or both)")
     return {"out_dir": str(report.out_dir), "mode": report.mode, "finished": report.finished,
             "actor_start_step": report.actor_start_step, "actor_step": report.actor_step,
             "actor_total_steps": report.actor_total_steps, "metrics": card["metrics"],

@@ -47,7 +47,7 @@ class TrainingReport:
     actor_start_step: int  # where this call's actor training began (> 0 after a resume)
     actor_step: int  # where it stopped
     actor_total_steps: int
-    finished: bool  # False when stopped early by `stop_after`; run again to continue
+    finished: bool  # False when stopped early by `stop_after` or one --part is still missing; run again
     card: dict  # the model card (also in out_dir/model_card.json)
 
 
