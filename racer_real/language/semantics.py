@@ -20,8 +20,9 @@ _DIRECTION_WORDS: dict[str, tuple[str, ...]] = {
     "down": ("down", "downward", "downwards", "descend"),
 }
 assert set(_DIRECTION_WORDS) == set(DIRECTION_NAMES)
-_OPEN_RE = re.compile(r"\b(open(?:s|ing)? (?:the |its )?gripper|release|let go|drop)\b", re.IGNORECASE)
-_CLOSE_RE = re.compile(r"\b(close(?:s|ing)? (?:the |its )?gripper|grasp|grip|grab|pick (?:it )?up|pinch)\b",
+# Every gripper phrasing of the template annotator (annotation/template.py OPEN / CLOSE) must match here.
+_OPEN_RE = re.compile(r"\b(open(?:s|ing)? (?:the |its )?(?:gripper|fingers)|release|let go|drop)\b", re.IGNORECASE)
+_CLOSE_RE = re.compile(r"\b(close(?:s|ing)? (?:the |its )?(?:gripper|fingers)|grasp|grip|grab|pick (?:it )?up|pinch)\b",
                        re.IGNORECASE)
 
 

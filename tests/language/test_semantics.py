@@ -22,3 +22,12 @@ def test_objects_agree_when_the_generated_ones_are_among_the_annotated():
     assert not instructions_agree("Move down slightly.", annotated, names)  # no object at all
     assert not instructions_agree("Move down to the lemon near the apple.", annotated, names)  # a wrong extra
     assert instructions_agree("Move up.", "Move up a lot.", names)  # nothing named on either side
+
+
+def test_every_gripper_phrasing_of_the_template_annotator_is_read():
+    from racer_real.annotation.template import CLOSE, OPEN
+
+    for phrase in OPEN:
+        assert read_instruction(f"Move down a bit and {phrase}.").gripper == "open", phrase
+    for phrase in CLOSE:
+        assert read_instruction(f"Move down a bit and {phrase}.").gripper == "close", phrase
