@@ -38,3 +38,16 @@ def test_tipped_container_is_knocked_over_but_a_rolled_fruit_is_not(fruit_statio
     fruit_station.set_body_pose("blue_bowl", X)
     found = monitor.check()
     assert found is not None and (found.kind, found.body) == ("knocked_over", "blue_bowl")
+
+
+def test_shipped_ask_for_help_config_loads_and_widens_the_papers_mistakes():
+    from pathlib import Path
+
+    from racer_real.augmentation.config import AugmentConfig
+    from racer_real.config import load_yaml_file
+
+    config = load_yaml_file(AugmentConfig, Path(__file__).resolve().parents[2] / "augmentation/ask_for_help.yaml")
+    paper = AugmentConfig().perturbation
+    assert config.perturbation.alignment_translation.upper > paper.alignment_translation.upper
+    assert config.perturbation.grasp_translation.lower > paper.grasp_translation.upper
+    assert config.keep_catastrophic_per_keyframe == 2
