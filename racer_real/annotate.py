@@ -16,13 +16,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
 from racer_real.annotation.context import step_contexts
 from racer_real.annotation.richness import format_table, richness
 from racer_real.annotation.scene_file import scene_objects_of
 from racer_real.annotation.template import annotate_template
-from racer_real.cli import add_common_args, run_command
+from racer_real.cli import add_common_args, run_command, progress_bar
 from racer_real.dataset import EpisodeStore
 from racer_real.dataset.stats import LANGUAGE_FIELDS
 from racer_real.errors import DatasetError
@@ -53,7 +51,7 @@ def _run(args) -> dict:
     done = skipped = 0
     problems: dict[str, str] = {}
     ids = store.episode_ids()
-    for episode_id in tqdm(ids, desc=f"annotate ({args.backend})", unit="ep", file=sys.stderr):
+    for episode_id in progress_bar(ids, desc=f"annotate ({args.backend})", unit="ep"):
         episode = store.load(episode_id)
         if not args.overwrite and _annotated(episode):
             skipped += 1

@@ -86,3 +86,14 @@ def run_command(name: str, body: Callable[[argparse.Namespace], dict], parser: a
     if getattr(args, "json", None):
         atomic_write_text(args.json, json.dumps(result, indent=2, default=str))
     return code
+
+
+def progress_bar(iterable=None, **kwargs):
+    """A tqdm bar on stderr. Into a log file (stderr not a terminal) it is redrawn at most every 30 s,
+    so an hour-long run leaves a readable log instead of megabytes of bars."""
+    from tqdm import tqdm
+
+    kwargs.setdefault("file", sys.stderr)
+    if not getattr(kwargs["file"], "isatty", lambda: False)():
+        kwargs.setdefault("mininterval", 30.0)
+    return tqdm(iterable, **kwargs)

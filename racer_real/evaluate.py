@@ -24,9 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from racer_real.cli import run_command
+from racer_real.cli import run_command, progress_bar
 from racer_real.errors import ConfigError, RacerError
 from racer_real.evaluation.protocol import EpisodeSpec, EvalConfig, plan_episodes
 from racer_real.evaluation.report import bar_chart, summarise, write_table
@@ -114,7 +112,7 @@ def _worker(todo: mp.Queue, done: mp.Queue, endpoint: str, log_dir: str, scenari
 
 
 def run_variant(specs: list[EpisodeSpec], checkpoint: Path, out: Path, workers: int, scenario: str | None,
-                progress: tqdm, results_file) -> list[dict]:
+                progress, results_file) -> list[dict]:
     server, endpoint = start_server(checkpoint, out / "logs" / f"serve-{specs[0].variant}.log")
     ctx = mp.get_context("spawn")  # Drake and VTK do not survive fork
     todo, done = ctx.Queue(), ctx.Queue()
@@ -181,7 +179,7 @@ def _run(args) -> dict:
     todo = [s for s in specs if s.key not in previous]
     print(f"{len(specs)} episodes planned, {len(specs) - len(todo)} already done (resuming)", flush=True)
     started = time.time()
-    progress = tqdm(total=len(todo), desc="evaluation episodes", unit="ep", file=sys.stderr)
+    progress = progress_bar(total=len(todo), desc="evaluation episodes", unit="ep")
     with open(results_path, "a") as results_file:
         for variant, checkpoint in variants.items():
             mine = [s for s in todo if s.variant == variant]

@@ -21,9 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from racer_real.cli import add_common_args, add_device_args, run_command, scenario_from_args
+from racer_real.cli import add_common_args, add_device_args, run_command, scenario_from_args, progress_bar
 from racer_real.config import load_yaml_file, to_plain
 from racer_real.dataset import EpisodeStore
 from racer_real.errors import ConfigError
@@ -72,7 +70,7 @@ def _run_sim(args, store: EpisodeStore, tasks: tuple[str, ...], config: Recorder
     scenario = scenario_from_args(args)
     done = recorded(store)
     already = sum(1 for t in tasks for i in done.get(t, {}) if i < args.demos)
-    progress = tqdm(total=len(tasks) * args.demos, initial=already, desc="demos", unit="demo", file=sys.stderr)
+    progress = progress_bar(total=len(tasks) * args.demos, initial=already, desc="demos", unit="demo")
     per_task, errors = {}, []
     for task in tasks:
         t0 = time.time()

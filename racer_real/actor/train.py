@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import torch
-from tqdm import tqdm
 
 from racer_real.actor.augment import se3_augment
 from racer_real.actor.checkpoint import load_checkpoint, load_train_state, save_checkpoint
@@ -26,6 +25,7 @@ from racer_real.actor.language import LanguageEncoder, build_language_encoder
 from racer_real.actor.losses import actor_loss
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.actor.optim import build_optimizer, warmup_cosine
+from racer_real.cli import progress_bar
 from racer_real.errors import ConfigError
 
 logger = logging.getLogger(__name__)
@@ -128,7 +128,7 @@ def train_actor(config: ActorConfig, samples: list[ActorSample], out_dir: str | 
                                                             "rng": torch.get_rng_state()})
 
     losses: list[float] = []
-    bar = tqdm(total=end, initial=start, desc=f"actor[{config.name}]", unit="step",
+    bar = progress_bar(total=end, initial=start, desc=f"actor[{config.name}]", unit="step",
                disable=not progress or dist.rank != 0, dynamic_ncols=True)
     net.train()
     t0 = time.perf_counter()

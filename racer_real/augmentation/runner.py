@@ -14,15 +14,12 @@ import json
 import logging
 import multiprocessing as mp
 import queue
-import sys
 import time
-from pathlib import Path
-
-from tqdm import tqdm
 
 from racer_real.augmentation.config import AugmentConfig
 from racer_real.augmentation.episode import META_KEY, augment_episode, is_expert_demo
 from racer_real.augmentation.real import check_and_label
+from racer_real.cli import progress_bar
 from racer_real.config import atomic_write_text
 from racer_real.dataset import EpisodeStore
 
@@ -117,7 +114,7 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
         else:
             errors.append(summary)  # not recorded as done: checked again once the operator fixed it
 
-    bar = tqdm(total=len(jobs), desc="augment", unit="ep", file=sys.stderr, disable=not progress)
+    bar = progress_bar(total=len(jobs), desc="augment", unit="ep", disable=not progress)
     outcomes: dict[str, int] = {}
 
     def handle(kind: str, payload) -> None:

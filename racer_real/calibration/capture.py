@@ -60,11 +60,11 @@ def capture_views(arm: Arm, camera: Camera, plan: list[PlannedPose], writer: Cap
                   progress: bool = True, discard_frames: int = 0) -> list[View]:
     """Move to each planned pose, capture, record O_T_EE from the measured joints.
     `discard_frames`: frames dropped after each motion (a live camera's queue may hold older ones)."""
-    from tqdm import tqdm
+    from racer_real.cli import progress_bar
 
     views = []
     tour = order_by_travel(plan, arm.get_state().joint_positions)
-    for planned in tqdm(tour, desc="capturing", unit="pose", disable=not progress):
+    for planned in progress_bar(tour, desc="capturing", unit="pose", disable=not progress):
         if planned.q is None:
             raise CalibrationError("planned pose has no joint solution; plan with IK")
         try:

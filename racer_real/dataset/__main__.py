@@ -14,8 +14,7 @@ import logging
 import shutil
 import sys
 
-from tqdm import tqdm
-
+from racer_real.cli import progress_bar
 from racer_real.config import atomic_write_text
 from racer_real.dataset.contact_sheet import render_contact_sheet
 from racer_real.dataset.stats import store_stats
@@ -47,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
 def _validate(store: EpisodeStore, args) -> tuple[int, dict]:
     invalid = {}
     ids = store.episode_ids()
-    for episode_id in tqdm(ids, desc="validate", unit="ep", disable=len(ids) < 20):
+    for episode_id in progress_bar(ids, desc="validate", unit="ep", disable=len(ids) < 20):
         problems = validate_episode(store, episode_id, check_images=not args.no_images)
         if problems:
             invalid[episode_id] = problems

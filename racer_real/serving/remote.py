@@ -15,9 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from racer_real.cli import add_common_args, run_command
+from racer_real.cli import add_common_args, run_command, progress_bar
 from racer_real.errors import ConfigError
 
 
@@ -44,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _follow(client, job: dict) -> dict:
-    bar = tqdm(total=1.0, desc=f"job {job['job_id']}", file=sys.stderr, bar_format="{l_bar}{bar}| {postfix}")
+    bar = progress_bar(total=1.0, desc=f"job {job['job_id']}", bar_format="{l_bar}{bar}| {postfix}")
     while job["state"] == "running":
         time.sleep(1.0)
         job = client.call("job_status", {"job": job["job_id"]})
@@ -65,7 +63,7 @@ def _run(args) -> dict:
     keys = ClientKeys.load(args.client_key, args.server_key)
     with PolicyClient(args.server, keys, timeout_s=args.timeout_s) as client:
         if args.action in ("upload", "finetune"):
-            bar = tqdm(unit="B", unit_scale=True, desc="upload", file=sys.stderr)
+            bar = progress_bar(unit="B", unit_scale=True, desc="upload")
 
             def progress(sent, total):
                 bar.total = total

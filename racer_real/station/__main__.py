@@ -13,9 +13,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from racer_real.cli import add_common_args, run_command, scenario_from_args
+from racer_real.cli import add_common_args, run_command, scenario_from_args, progress_bar
 from racer_real.errors import RacerError
 from racer_real.tasks import resolve_tasks
 
@@ -66,7 +65,7 @@ def _run(args) -> dict:
     tasks = resolve_tasks(args.task)
     scenario = scenario_from_args(args)
     per_task, sheets = {}, []
-    progress = tqdm(total=len(tasks) * args.episodes, desc="expert episodes", unit="ep", file=sys.stderr)
+    progress = progress_bar(total=len(tasks) * args.episodes, desc="expert episodes", unit="ep")
     for task in tasks:
         station = DrakeStation(scenario, task=task, seed=args.seed)
         if station.meshcat is not None:

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 import yaml
-from tqdm import tqdm
 
+from racer_real.cli import progress_bar
 from racer_real.config import atomic_write_text, to_plain
 from racer_real.errors import ConfigError
 from racer_real.supervisor.config import SupervisorConfig
@@ -89,7 +89,7 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
     model.train()
     losses: list[float] = []
     t0 = time.perf_counter()
-    bar = tqdm(total=total_steps, initial=start_step, desc="supervisor", unit="step", disable=not progress)
+    bar = progress_bar(total=total_steps, initial=start_step, desc="supervisor", unit="step", disable=not progress)
     pad_id = processor.tokenizer.pad_token_id
     for step in range(start_step, total_steps):
         batch = collate([encode_example(processor, s.image, s.prompt, s.target, config.system_prompt)
