@@ -137,7 +137,7 @@ def run_variant(specs: list[EpisodeSpec], checkpoint: Path, out: Path, workers: 
             results_file.flush()
             os.fsync(results_file.fileno())
             progress.update(1)
-            progress.set_postfix(variant=record["variant"], ok=sum(r["success"] for r in records))
+            progress.set_postfix(variant=record["variant"], ok=sum(r["success"] for r in records), refresh=False)
     finally:
         for p in procs:
             p.join(timeout=30)

@@ -80,7 +80,7 @@ def _run_sim(args, store: EpisodeStore, tasks: tuple[str, ...], config: Recorder
                 if i not in existing or len(existing[i].slots) < args.perturbations]
         station = DrakeStation(scenario, task=task, seed=args.seed) if todo else None
         for demo_index in todo:
-            progress.set_postfix(task=task, demo=demo_index)
+            progress.set_postfix(task=task, demo=demo_index, refresh=False)
             try:
                 if demo_index in existing:  # a killed run left this demo's rollouts unfinished
                     resume_perturbations(station, store, existing[demo_index].episode_id, existing[demo_index].slots,

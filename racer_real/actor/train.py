@@ -150,7 +150,7 @@ def train_actor(config: ActorConfig, samples: list[ActorSample], out_dir: str | 
         done = step + 1 - start
         rate = done * t.batch_size * dist.world / (time.perf_counter() - t0)
         bar.set_postfix(loss=f"{losses[-1]:.3f}", trans=f"{parts['translation']:.2f}", rot=f"{parts['rotation']:.2f}",
-                        lr=f"{scheduler.get_last_lr()[0]:.2e}", samples_s=f"{rate:.1f}")
+                        lr=f"{scheduler.get_last_lr()[0]:.2e}", samples_s=f"{rate:.1f}", refresh=False)
         bar.update(1)
         if (step + 1) % t.checkpoint_every == 0 and step + 1 < end:
             checkpoint(step + 1)

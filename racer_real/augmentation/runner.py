@@ -121,7 +121,7 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
         if kind == "rollout":
             outcomes[payload] = outcomes.get(payload, 0) + 1
             bar.set_postfix(tried=sum(outcomes.values()), kept=outcomes.get("success", 0),
-                            catastrophic=outcomes.get("catastrophic", 0))
+                            catastrophic=outcomes.get("catastrophic", 0), refresh=False)
             return
         bar.update(1)
         if kind == "done":

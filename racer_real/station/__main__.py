@@ -80,7 +80,7 @@ def _run(args) -> dict:
                 sheets.append(save_contact_sheet(frames, title, args.out / f"{task}_seed{episode['seed']}.png"))
             episodes.append(episode)
             progress.update(1)
-            progress.set_postfix(task=task, ok=sum(e["success"] for e in episodes))
+            progress.set_postfix(task=task, ok=sum(e["success"] for e in episodes), refresh=False)
         per_task[task] = {"episodes": len(episodes), "successes": sum(e["success"] for e in episodes),
                           "episode_results": episodes}
     progress.close()

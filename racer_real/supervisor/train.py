@@ -102,7 +102,7 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
         scheduler.step()
         losses.append(float(loss.detach()))
         bar.update(1)
-        bar.set_postfix(loss=f"{losses[-1]:.3f}")
+        bar.set_postfix(loss=f"{losses[-1]:.3f}", refresh=False)
         done = step + 1
         if done % settings.checkpoint_every == 0 and done < total_steps:
             _save_checkpoint(out_dir, done, supervisor, optimizer, scheduler, settings.keep_checkpoints)
