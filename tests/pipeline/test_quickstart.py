@@ -8,14 +8,10 @@ import yaml
 
 from racer_real import annotate, quickstart, record_demo, train
 
+from ci_sizes import CI_SUPERVISOR, ci_actor
+
 TRAINING_DIR = Path(__file__).resolve().parents[2] / "training"
-CI_ACTOR = {"image_size_px": 32, "patch_size_px": 8, "width": 32, "heads": 2, "per_view_layers": 1,
-            "joint_layers": 1, "decoder_channels": 8, "max_points": 800,
-            "train": {"steps": 4, "batch_size": 2, "warmup_steps": 1, "checkpoint_every": 1000}}
-CI_SUPERVISOR = {"tiny": {"image_size": 32, "patch_size": 16, "vision_hidden": 32, "vision_layers": 1,
-                          "vision_heads": 2, "text_hidden": 64, "text_layers": 1, "text_heads": 2,
-                          "text_intermediate": 128, "vocab_size": 320, "max_positions": 384},
-                 "train": {"epochs": 1, "batch_size": 4, "max_new_tokens": 24, "checkpoint_every": 1000}}
+CI_ACTOR = ci_actor(steps=4)
 
 
 def ci_recipe(folder: Path, base: str) -> Path:

@@ -16,6 +16,8 @@ from racer_real.contracts import CameraIntrinsics, Observation, Waypoint
 from racer_real.dataset.schema import Episode, EpisodeInfo, Instructions, SceneObject, Step, TransitionType
 from racer_real.dataset.store import EpisodeStore
 
+from ci_sizes import CI_SUPERVISOR, ci_actor
+
 DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # EE +Z pointing down (x, y, z, w)
 CUBE_M = 0.06
 W, H = 96, 72
@@ -75,13 +77,7 @@ def episode(seed: int, task: str) -> Episode:
     return Episode(info=info, steps=tuple(steps))
 
 
-CI_ACTOR = {"image_size_px": 32, "patch_size_px": 8, "width": 32, "heads": 2, "per_view_layers": 1,
-            "joint_layers": 1, "decoder_channels": 8, "max_points": 800,
-            "train": {"steps": 6, "batch_size": 2, "warmup_steps": 1, "checkpoint_every": 1000}}
-CI_SUPERVISOR = {"tiny": {"image_size": 32, "patch_size": 16, "vision_hidden": 32, "vision_layers": 1,
-                          "vision_heads": 2, "text_hidden": 64, "text_layers": 1, "text_heads": 2,
-                          "text_intermediate": 128, "vocab_size": 320, "max_positions": 384},
-                 "train": {"epochs": 1, "batch_size": 4, "max_new_tokens": 24, "checkpoint_every": 1000}}
+CI_ACTOR = ci_actor(steps=6)
 
 
 def write_recipe(folder: Path, name: str, **fields) -> Path:
