@@ -174,7 +174,8 @@ def _run(args) -> dict:
         for line in results_path.read_text().splitlines():
             if line.strip():
                 record = json.loads(line)
-                previous[record["key"]] = record
+                previous[record["key"]] = record  # the last record of a key counts
+    previous = {k: r for k, r in previous.items() if not r.get("error")}  # an episode that crashed runs again
     specs = plan_episodes(config, list(variants))
     todo = [s for s in specs if s.key not in previous]
     print(f"{len(specs)} episodes planned, {len(specs) - len(todo)} already done (resuming)", flush=True)

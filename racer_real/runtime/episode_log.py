@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 from pathlib import Path
 
@@ -27,13 +28,29 @@ from racer_real.errors import DatasetError
 EVENTS_FILE = "events.jsonl"
 
 
+def _safe_name(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text)[:80] or "episode"
+
+
+def _new_folder(root: Path, name: str) -> Path:
+    """A folder that did not exist: parallel evaluation workers start episodes in the same second."""
+    root.mkdir(parents=True, exist_ok=True)
+    for n in range(1000):
+        folder = root / (name if n == 0 else f"{name}_{n}")
+        try:
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            continue
+    raise DatasetError(f"could not create a new episode folder under {root} named {name}_*: clean the log folder")
+
+
 class EpisodeLog:
     """Appends the events of one episode; `folder` is created at construction."""
 
     def __init__(self, root: str | Path, task: str, episode_id: str, save_depth: bool = True):
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        self.folder = Path(root) / f"{stamp}_{task or 'episode'}_{episode_id[:8]}"
-        self.folder.mkdir(parents=True, exist_ok=False)
+        self.folder = _new_folder(Path(root), f"{time.strftime('%Y%m%d-%H%M%S')}_{task or 'episode'}_"
+                                              f"{_safe_name(episode_id)}")
         self._save_depth = save_depth
         self._file = open(self.folder / EVENTS_FILE, "a", encoding="utf-8")
         self._t0 = time.time()

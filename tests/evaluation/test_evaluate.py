@@ -34,3 +34,12 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     lines_before = (out / "episodes.jsonl").read_text().count("\n")
     assert main(argv) == 0
     assert (out / "episodes.jsonl").read_text().count("\n") == lines_before
+    # An episode that crashed (here: its record rewritten as an error) is run again on resume.
+    records = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
+    crashed = {**records[0], "error": "FileExistsError: simulated", "success": False}
+    with open(out / "episodes.jsonl", "a") as f:
+        f.write(json.dumps(crashed) + "\n")
+    assert main(argv) == 0
+    final = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(final) == lines_before + 2 and not final[-1].get("error") and final[-1]["key"] == crashed["key"]
+    assert json.loads(result_json.read_text())["errors"] == 0

@@ -80,3 +80,14 @@ def test_log_survives_a_torn_last_line_and_replays(tmp_path):
     assert mp4.stat().st_size > 1000
     with pytest.raises(DatasetError, match="not an episode log"):
         read_events(tmp_path)
+
+
+def test_episodes_started_in_the_same_second_get_their_own_folders(tmp_path):
+    # Parallel evaluation workers start episodes of one variant within a second; their ids share
+    # a long prefix ("VARIANT|sim|oracle|task|0|1" and "...|0|2").
+    with EpisodeLog(tmp_path, "task", "RACER-sim-oracle-task-0-1") as a, \
+            EpisodeLog(tmp_path, "task", "RACER-sim-oracle-task-0-2") as b, \
+            EpisodeLog(tmp_path, "task", "RACER-sim-oracle-task-0-2") as c:
+        folders = {a.folder, b.folder, c.folder}
+    assert len(folders) == 3 and all(f.is_dir() for f in folders)
+    assert b.folder.name.endswith("0-2") and c.folder.name.endswith("0-2_1")
