@@ -11,10 +11,17 @@ APPROACH_M = 0.10  # pre-grasp / pre-place height above the target
 HOME_YAW_RAD = 0.0  # yaw of the TCP's x axis at the Panda's home pose (measured by FK)
 
 
-def closest_yaw(yaw: float) -> float:
-    """A parallel gripper is symmetric under a half turn: pick the equivalent yaw nearest the home
-    yaw, so joint 7 stays well inside its limits."""
-    candidates = yaw + np.pi * np.arange(-3, 4)
+HALF_TURN, QUARTER_TURN = np.pi, np.pi / 2
+
+
+def closest_yaw(yaw: float, period: float = HALF_TURN) -> float:
+    """The equivalent grasp yaw nearest the home yaw, so joint 7 stays well inside its limits.
+
+    A parallel gripper is symmetric under a half turn; a grasp across a square face also under a
+    quarter turn (`period=QUARTER_TURN`). One yaw per look of the object keeps the label learnable:
+    poses that the camera cannot tell apart get the same grasp.
+    """
+    candidates = yaw + period * np.arange(-8, 9)
     return float(candidates[np.argmin(np.abs(candidates - HOME_YAW_RAD))])
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from racer_real.contracts import Waypoint
 from racer_real.tasks.base import GoalChange, SceneObject, Task, Variation
-from racer_real.tasks.grasping import APPROACH_M, closest_yaw, lift
+from racer_real.tasks.grasping import APPROACH_M, HOME_YAW_RAD, QUARTER_TURN, closest_yaw, lift
 from racer_real.tasks.scene import contact_spheres_xml, link_xml, model_sdf, pose_xyz_yaw, rigid_object_sdf, \
     top_down_grasp
 
@@ -60,6 +60,16 @@ def shelf_sdf() -> str:
     # Box-on-table point contact is one point pair per box; corner spheres keep the steps level.
     return model_sdf("shelf", [link_xml("shelf", parts, SHELF_KG, inertia_box=(SHELF_DEPTH_M, 3 * TIER_WIDTH_M, 0.1),
                                         com=(0, 0, 0.05), extra_collision_xml="".join(spheres))])
+
+
+def _grasp_yaw(item: str, X_item: np.ndarray) -> float:
+    """Across two faces of the square juice box (a quarter turn looks the same); the round soup can
+    at the home yaw (its body yaw is invisible)."""
+    shape, dims = ITEMS[item][:2]
+    if shape == "cylinder":
+        return HOME_YAW_RAD
+    period = QUARTER_TURN if np.isclose(dims[0], dims[1]) else np.pi
+    return closest_yaw(np.arctan2(X_item[1, 0], X_item[0, 0]), period)
 
 
 class PutItemOnShelf(Task):
@@ -128,7 +138,7 @@ class PutItemOnShelf(Task):
                 keyframes.append(Waypoint.from_pose(lift(X_now, shelf_top + 0.10 - X_now[2, 3]), gripper_open=True,
                                                     ignore_collision=True))
             top = X_item[2, 3] + ITEM_HEIGHT_M / 2
-            yaw = closest_yaw(np.arctan2(X_item[1, 0], X_item[0, 0]))  # the box across two faces
+            yaw = _grasp_yaw(item, X_item)
             X_ee = top_down_grasp(np.r_[X_item[:2, 3], top - GRASP_BELOW_TOP_M], yaw)
             keyframes += [
                 Waypoint.from_pose(lift(X_ee, APPROACH_M), gripper_open=True, ignore_collision=False),

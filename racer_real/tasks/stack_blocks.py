@@ -14,7 +14,7 @@ import numpy as np
 
 from racer_real.contracts import Waypoint
 from racer_real.tasks.base import GoalChange, SceneObject, Task, Variation
-from racer_real.tasks.grasping import APPROACH_M, closest_yaw, grasp_keyframes, lift
+from racer_real.tasks.grasping import APPROACH_M, QUARTER_TURN, closest_yaw, grasp_keyframes, lift
 from racer_real.tasks.scene import pose_xyz_yaw, rigid_object_sdf, top_down_grasp
 
 BLOCKS = ("red", "green", "blue", "yellow")
@@ -97,7 +97,7 @@ class StackBlocks(Task):
                 keyframes.append(Waypoint.from_pose(lift(X_now, clear_z - X_now[2, 3]), gripper_open=True,
                                                     ignore_collision=True))
             # Fingers across two faces, where the TCP will be once it holds the block.
-            X_ee = top_down_grasp(X_top[:3, 3] * [1, 1, 0] + [0, 0, GRASP_Z_M], closest_yaw(_yaw(X_top)))
+            X_ee = top_down_grasp(X_top[:3, 3] * [1, 1, 0] + [0, 0, GRASP_Z_M], closest_yaw(_yaw(X_top), QUARTER_TURN))
             keyframes += grasp_keyframes(X_ee[:3, 3], _yaw(X_ee))
         # Turn the hand so that the block, as it sits in the hand, lines up with the bottom block; the
         # block's offset from the TCP turns with the hand.
