@@ -52,12 +52,13 @@ class ExpertInstructor:
         self._sim_episode = None
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
+        self._moved = False  # a motion ran since the last instruction (a held step is asked again as is)
 
     def start(self, environment) -> None:
         """A new episode in `environment` (a `SimEnvironment`)."""
         self._station = environment.station
         self._sim_episode = environment.sim_episode()
-        self._history, self._asked = [], None
+        self._history, self._asked, self._moved = [], None, False
 
     # ---------------------------------------------------------------- what the robot loop calls
     def before_step(self, observation: Observation, goal: str) -> str | None:
@@ -81,6 +82,7 @@ class ExpertInstructor:
     def executed(self, observation: Observation, waypoint: Waypoint) -> None:
         """The loop executed `waypoint` from `observation`."""
         self._history.append(Step.from_observation(observation, waypoint))
+        self._moved = True
 
     # ---------------------------------------------------------------- internals
     def _objects(self):
@@ -96,9 +98,9 @@ class ExpertInstructor:
         if reply.waypoint is None:
             return None
         reason = ""
-        if self._asked is not None and not self.expert.reached(observation, self._asked):
+        if self._moved and self._asked is not None and not self.expert.reached(observation, self._asked):
             reason = failure_reason(as_waypoint(observation), self._asked) or ""
-        self._asked = reply.waypoint
+        self._asked, self._moved = reply.waypoint, False
         current = Step.from_observation(observation, reply.waypoint, failure_reason=reason)
         objects = self._objects()
         episode = Episode(info=EpisodeInfo(task=self._sim_episode.task, goal=goal), steps=(*self._history, current))

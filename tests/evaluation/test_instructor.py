@@ -59,3 +59,16 @@ def test_scripted_human_corrects_only_a_wrong_supervisor_instruction():
     assert correction and len(correction.split()) <= 6  # a simple instruction, as the paper's humans gave
     human.close()
     oracle.close()
+
+
+def test_a_step_asked_again_without_a_motion_is_not_called_a_miss():
+    # The server held the step (or the validator refused it): nothing moved, so nothing went wrong.
+    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
+    station.reset(seed=SEED)
+    env = SimEnvironment(station, episode_id="instructor-hold")
+    oracle = ExpertInstructor("oracle")
+    oracle.start(env)
+    obs = env.observe()
+    first = oracle.before_step(obs, env.goal)
+    assert oracle.before_step(obs, env.goal) == first
+    oracle.close()
