@@ -7,6 +7,7 @@ name: racer_tiny_hour
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
 actor_overrides:
+  local_rotation_features: true   # RVT-2's rotation features at the gripper's pixels (actor/config.py)
   train:
     steps: 4600          # 0.70 s/step on one core next to the supervisor: ~54 min
     warmup_steps: 200

@@ -65,6 +65,10 @@ class ActorConfig:
     decoder_channels: int = 16  # channels of the upsampling heatmap decoder (RVT: 64)
     point_radius_px: int = 0  # splat each point over (2r+1)^2 pixels; needed when pixels are finer than voxels
     rotation_bins: int = 72  # per Euler axis (RVT: 72, i.e. 5 degrees)
+    # RVT-2's rotation features: pixel-level features where the gripper goes (full-resolution stem
+    # features pooled by the heatmap) join the patch tokens, and training pools them at the target
+    # location instead of the still-diffuse predicted one. Off reproduces RVT's head exactly.
+    local_rotation_features: bool = False
     heatmap_sigma_px: float = 1.5  # Gaussian translation target (RVT: 1.5)
     language_encoder: str = "minilm"  # "minilm" (packaged all-MiniLM-L6-v2) or "t5" (local checkpoint)
     language_model_path: str = ""  # T5 only: local folder with config.json, weights and tokenizer

@@ -68,13 +68,16 @@ class MultiViewTransformer(nn.Module):
         self.heatmap = nn.Sequential(nn.Conv2d(2 * C, C, 3, padding=1), nn.GELU(), nn.Conv2d(C, 1, 1))
         # Rotation, gripper, collision from each view's max-pooled and heatmap-weighted tokens (as RVT).
         n_out = 3 * c.rotation_bins + 2 + 2
-        self.global_head = nn.Sequential(nn.Linear(2 * V * D, D), nn.GELU(), nn.Linear(D, n_out))
+        n_in = V * (2 * D + (C if c.local_rotation_features else 0))
+        self.global_head = nn.Sequential(nn.Linear(n_in, D), nn.GELU(), nn.Linear(D, n_out))
         S = c.image_size_px
         grid = torch.linspace(-1, 1, S)
         self.register_buffer("pixel_loc", torch.stack(torch.meshgrid(grid, grid, indexing="xy")), persistent=False)
 
     def forward(self, images: torch.Tensor, proprio: torch.Tensor, lang: torch.Tensor,
-                lang_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+                lang_mask: torch.Tensor, focus: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """`focus` (B, V, S, S), per-view probabilities summing to 1: where to pool the rotation
+        features in training (the target heatmap, as RVT-2); None pools at the predicted heatmap."""
         c = self.config
         B, V, _, S, _ = images.shape
         p, g, D = self.patch, c.patches_per_side, c.width
@@ -101,11 +104,17 @@ class MultiViewTransformer(nn.Module):
         heat = self.heatmap(torch.cat([up, stem], dim=1)).view(B, V, S, S)  # logits
 
         # Heatmap-weighted token pooling: the probability mass of each patch weights its token.
-        prob = torch.softmax(heat.detach().flatten(2), -1).view(B * V, 1, S, S)
+        if focus is not None and c.local_rotation_features:
+            prob = focus.reshape(B * V, 1, S, S)
+        else:
+            prob = torch.softmax(heat.detach().flatten(2), -1).view(B * V, 1, S, S)
         w = F.avg_pool2d(prob, p).flatten(1) * p * p  # (B*V, P), sums to 1 per view
         weighted = (w[..., None] * tok).sum(1)  # (B*V, D)
         pooled = tok.max(1).values  # (B*V, D)
-        feat = torch.cat([weighted, pooled], -1).view(B, V * 2 * D)
+        parts = [weighted, pooled]
+        if c.local_rotation_features:
+            parts.append((prob * stem).sum((2, 3)))  # (B*V, C): the pixels under the gripper
+        feat = torch.cat(parts, -1).view(B, -1)
         out = self.global_head(feat)
         nb = c.rotation_bins
         return {

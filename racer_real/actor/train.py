@@ -138,8 +138,9 @@ def train_actor(config: ActorConfig, samples: list[ActorSample], out_dir: str | 
         batch = collate([dataset[i] for i in idx], config.max_points, gen)
         if t.augment:
             batch = _augment(batch, inputs, config, gen)
-        outputs = net(**inputs.model_inputs(batch, device))
-        loss, parts = actor_loss(outputs, inputs.targets(batch, device))
+        targets = inputs.targets(batch, device)
+        outputs = net(**inputs.model_inputs(batch, device), focus=targets["heatmap"])
+        loss, parts = actor_loss(outputs, targets)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if t.grad_clip_norm > 0:

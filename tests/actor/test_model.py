@@ -66,3 +66,21 @@ def test_paper_config_forward_pass_runs_on_cpu():
     assert 30e6 < count_parameters(model) < 45e6  # RVT's MVT is ~36M
     assert torch.isfinite(out["rotation"]).all()
     print(f"paper forward on CPU: {seconds:.1f} s, {count_parameters(model) / 1e6:.1f}M parameters")
+
+
+def test_local_rotation_features_pool_where_the_focus_points(ci_config):
+    config = dataclasses.replace(ci_config, local_rotation_features=True)
+    torch.manual_seed(0)
+    model = MultiViewTransformer(config, 384).eval()
+    x = _inputs(config)
+    B, V, S = 2, len(config.views), config.image_size_px
+    corner, centre = torch.zeros(B, V, S, S), torch.zeros(B, V, S, S)
+    corner[..., 2, 2], centre[..., S // 2, S // 2] = 1.0, 1.0
+    with torch.no_grad():
+        free, at_corner, at_centre = model(**x), model(**x, focus=corner), model(**x, focus=centre)
+    assert torch.equal(at_corner["heatmap"], free["heatmap"])  # the focus only feeds the global head
+    assert not torch.allclose(at_corner["rotation"], at_centre["rotation"])
+    # Off (RVT's head, and every checkpoint written before the option), the focus is ignored.
+    plain = MultiViewTransformer(ci_config, 384).eval()
+    with torch.no_grad():
+        assert torch.equal(plain(**x, focus=corner)["rotation"], plain(**x)["rotation"])

@@ -7,24 +7,29 @@ from racer_real.training.recipe import load_recipe
 
 from training_support import TRAINING_DIR, write_recipe
 
-SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny")
+SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
+           "racer_tiny_hour", "finetune_quickstart")
+ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue")  # no supervisor, the annotated instructions as given
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY)
 def test_shipped_recipe_builds_its_configs(name):
     recipe = load_recipe(TRAINING_DIR / f"{name}.yaml")
     actor = recipe.actor()
     assert actor.train.steps >= 1
+    if name in ACTOR_ONLY:
+        assert not recipe.has_supervisor and recipe.instruction_field == "rich"
+        return
     if not recipe.has_supervisor:
         assert recipe.instruction_field == "none" and recipe.transitions == ("expert",)
         return
     if name.startswith("finetune"):  # from-sim: the sim checkpoint's supervisor, adapted by the overrides
-        pretrained = load_recipe(TRAINING_DIR / name.replace("finetune", "racer").join(["", ".yaml"]),
+        pretrained = load_recipe(TRAINING_DIR / ("racer_paper.yaml" if name.endswith("paper") else "racer_tiny.yaml"),
                                  {"supervisor_overrides": {"pretrained_dir": "/models/llava"}}).supervisor()
         adapted = recipe.adapt_supervisor(pretrained, "/runs/sim/supervisor")
         assert adapted.pretrained_dir == "/runs/sim/supervisor" and adapted.lora.enabled
         assert adapted.tiny == pretrained.tiny
-        if name.endswith("tiny"):
+        if not name.endswith("paper"):
             assert not recipe.supervisor(scratch=True).lora.enabled
         return
     if name.endswith("paper"):  # LLaVA-NeXT comes from a local folder the user names
@@ -70,3 +75,8 @@ def test_bad_recipes_name_the_problem(tmp_path, fields, message):
 def test_missing_config_file_is_named(tmp_path):
     with pytest.raises(ConfigError, match="nope.yaml"):
         load_recipe(write_recipe(tmp_path, "bad", actor_config="nope.yaml"))
+
+
+def test_every_recipe_is_tested():
+    model_configs = {"actor_tiny", "actor_paper", "supervisor_tiny", "supervisor_paper"}
+    assert {p.stem for p in TRAINING_DIR.glob("*.yaml")} - model_configs == set(SHIPPED + ACTOR_ONLY)
