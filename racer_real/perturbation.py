@@ -188,6 +188,7 @@ class PerturbationSampler:
         """A mistake for `crucial`; `approach_path` is the dense path from the previous keyframe to a
         grasp (for the two-step recovery), the straight segment between them when not given."""
         expert = keyframes[crucial.index]
+        outside = too_small = 0
         for attempt in range(1, self.config.max_attempts + 1):
             if crucial.kind is CrucialKind.ALIGNMENT:
                 mistake, mode = self._alignment(expert, keyframes[crucial.target_index])
@@ -198,8 +199,10 @@ class PerturbationSampler:
             offset_m = float(np.linalg.norm(mistake.position - expert.position))
             offset_deg = rotation_angle_deg(mistake.quat_xyzw, expert.quat_xyzw)
             if not self.config.bounds.contains(mistake.position):
+                outside += 1
                 continue
             if offset_m < self.config.min_position_change_m and offset_deg < self.config.min_rotation_change_deg:
+                too_small += 1
                 continue
             if crucial.kind is CrucialKind.GRASP:
                 path = approach_path or (keyframes[crucial.index - 1], expert)
@@ -210,8 +213,11 @@ class PerturbationSampler:
                                 recovery=recovery, mode=mode, position_offset_m=offset_m,
                                 rotation_offset_deg=offset_deg, attempts=attempt)
         raise ConfigError(f"no {crucial.kind.value} perturbation of keyframe {crucial.index} at "
-                          f"{np.round(expert.position, 3).tolist()} fell inside the bounds {self.config.bounds} in "
-                          f"{self.config.max_attempts} draws: widen the bounds or lower the noise")
+                          f"{np.round(expert.position, 3).tolist()} in {self.config.max_attempts} draws: {outside} "
+                          f"fell outside the bounds {self.config.bounds} (widen them or lower the noise), {too_small} "
+                          f"moved less than {self.config.min_position_change_m} m and "
+                          f"{self.config.min_rotation_change_deg} deg (its keyframe and reference pose nearly "
+                          f"coincide: raise the noise or lower the minimum change)")
 
     def sample_all(self, keyframes: Sequence[Waypoint], per_keyframe: int | None = None,
                    approach_paths: Mapping[int, Sequence[Waypoint]] | None = None) -> list[Perturbation]:

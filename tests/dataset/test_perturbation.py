@@ -130,8 +130,12 @@ def test_resampled_until_inside_bounds():
     assert max(s.attempts for s in samples) > 1  # some draws landed outside and were redrawn
     impossible = PerturbationConfig(bounds=SceneBounds(lower=(0.499, 0.099, 0.0), upper=(0.501, 0.101, 0.6)),
                                     alignment_mode_weights=(0, 1, 0), max_attempts=50)
-    with pytest.raises(ConfigError, match="inside the bounds"):
+    with pytest.raises(ConfigError, match="50 fell outside the bounds"):
         _samples(impossible, CrucialKind.ALIGNMENT, n=1)
+    # Draws that all stay too close to the expert are named as such, not blamed on the bounds.
+    timid = PerturbationConfig(min_position_change_m=5.0, min_rotation_change_deg=179.0, max_attempts=20)
+    with pytest.raises(ConfigError, match="0 fell outside the bounds .*, 20 moved less than 5.0 m"):
+        _samples(timid, CrucialKind.PLACE, n=1)
 
 
 def test_deterministic_for_a_generator():
