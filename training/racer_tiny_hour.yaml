@@ -9,21 +9,21 @@ supervisor_config: supervisor_tiny.yaml
 actor_overrides:
   local_rotation_features: true   # RVT-2's rotation features at the gripper's pixels (actor/config.py)
   train:
-    steps: 4600          # 0.70 s/step on one core next to the supervisor: ~54 min
+    steps: 3200          # 1.06 s/step on one core next to the supervisor (measured): ~57 min
     warmup_steps: 200
-    checkpoint_every: 460
+    checkpoint_every: 400
 supervisor_overrides:
   tiny:
     image_size: 112      # 49 image tokens instead of 196: ~2x faster steps on CPU
   train:
-    epochs: 6            # ~1.7 s/step at batch 8: ~55 min on ~2600 samples
+    epochs: 6            # 1.73 s/step at batch 8 (measured): ~56 min on 2576 samples
     batch_size: 8
     torch_threads: 1
 tasks: [open_drawer, pick_and_place_fruit, push_buttons, put_item_on_shelf]
 instruction_field: rich
 transitions: [expert, intermediate, recovery]
 validation_fraction: 0.1
-validate_every: 920
+validate_every: 800
 validation_samples: 48
 supervisor_validation_samples: 160
 supervisor_image_px: 112
