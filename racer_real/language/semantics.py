@@ -51,7 +51,12 @@ def instructions_agree(generated: str, annotated: str, object_names: tuple[str, 
     of them when the annotation names any. Not set equality: rich annotations mention extra objects
     at random for variety ("the lemon next to the bowl", "The gripper holds the apple. ..."), which
     no model can guess; naming a wrong object or none at all still disagrees."""
+    return all(agreement_parts(generated, annotated, object_names).values())
+
+
+def agreement_parts(generated: str, annotated: str, object_names: tuple[str, ...] | list[str] = ()) -> dict[str, bool]:
+    """`instructions_agree` part by part: {"directions", "gripper", "objects"} -> agree."""
     a = read_instruction(generated, object_names)
     b = read_instruction(annotated, object_names)
-    objects_agree = a.objects <= b.objects and (bool(a.objects) or not b.objects)
-    return a.directions == b.directions and a.gripper == b.gripper and objects_agree
+    return {"directions": a.directions == b.directions, "gripper": a.gripper == b.gripper,
+            "objects": a.objects <= b.objects and (bool(a.objects) or not b.objects)}

@@ -45,7 +45,7 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
 def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:
     """Greedy replies on held-out samples: assessment accuracy, instruction agreement, help recall."""
     from racer_real.language.prompt import Assessment
-    from racer_real.language.semantics import instructions_agree
+    from racer_real.language.semantics import agreement_parts
 
     if not samples:
         return {}
@@ -58,9 +58,12 @@ def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ())
             help_total += 1
             help_hits += out.ask_for_help
         else:
-            agree.append(instructions_agree(out.next_instruction, s.next_instruction, object_names))
-    metrics = {"samples": len(samples), "instruction_agreement": float(np.mean(agree)) if agree else float("nan"),
+            agree.append(agreement_parts(out.next_instruction, s.next_instruction, object_names))
+    metrics = {"samples": len(samples),
+               "instruction_agreement": float(np.mean([all(a.values()) for a in agree])) if agree else float("nan"),
                "assessment_accuracy": float(np.mean(assessed)) if assessed else float("nan")}
+    for part in ("directions", "gripper", "objects"):  # which part of the instruction the misses get wrong
+        metrics[f"{part}_agreement"] = float(np.mean([a[part] for a in agree])) if agree else float("nan")
     if help_total:
         metrics["ask_for_help_recall"] = help_hits / help_total
     return metrics

@@ -1,4 +1,4 @@
-from racer_real.language.semantics import instructions_agree, read_instruction
+from racer_real.language.semantics import agreement_parts, instructions_agree, read_instruction
 
 
 def test_read_instruction():
@@ -12,6 +12,10 @@ def test_agreement_needs_same_direction_gripper_and_object():
     assert instructions_agree("Move forward to the red apple.", "Go forwards a bit towards the red apple.", names)
     assert not instructions_agree("Move forward to the red apple.", "Move backward to the red apple.", names)
     assert not instructions_agree("Move forward to the red apple.", "Move forward to the green pear.", names)
+    assert agreement_parts("Move forward and grasp the red apple.", "Move backward to the green pear.", names) == \
+        {"directions": False, "gripper": False, "objects": False}
+    assert agreement_parts("Move forward to the red apple.", "Move backward to the red apple.", names) == \
+        {"directions": False, "gripper": True, "objects": True}
 
 
 def test_objects_agree_when_the_generated_ones_are_among_the_annotated():

@@ -36,6 +36,7 @@ def test_train_writes_a_racer_checkpoint(sim_checkpoint):
     assert card["mode"] == "pretrain" and card["provenance"]["git_commit"]
     assert [h["step"] for h in card["metrics"]["actor"]["validation_history"]] == [3, 6]
     assert "assessment_accuracy" in card["metrics"]["supervisor"]
+    assert {"directions_agreement", "gripper_agreement", "objects_agreement"} <= set(card["metrics"]["supervisor"])
     assert (out / "model_card.md").read_text().startswith("# RACER checkpoint: pre")
     assert "kind: racer" in (out / "backend.yaml").read_text()
 
