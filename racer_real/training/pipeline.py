@@ -119,20 +119,25 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         actor_config = _with_epochs(actor_config, recipe, len(train))
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
-        previous = out.card() if part != "both" else {}  # the other part's results, when it ran on its own
-        metrics, wall = dict(previous.get("metrics", {})), {**previous.get("wall_time_s", {}), "data": data_s}
-        if part == "supervisor":
-            actor = _actor_on_disk(out)
-            metrics.setdefault("actor", {})
-        else:
+        metrics, wall, sup_counts = {}, {"data": data_s}, None
+        if part != "supervisor":
             actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
             metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
-        actor_done = actor["step"] >= actor_config.train.steps
-        sup_counts = {k: v for k, v in previous.get("data", {}).items() if k.startswith("supervisor_")}
-        if supervisor_config is not None and _rank() == 0 and (part == "supervisor" or (part == "both" and actor_done)):
+        if supervisor_config is not None and _rank() == 0 and (
+                part == "supervisor" or (part == "both" and actor["step"] >= actor_config.train.steps)):
             sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
             metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
             sup_counts = sup["counts"]
+        # The other part may have run, or finished, in another process while this one trained: read
+        # its progress and results only now.
+        previous = out.card() if part != "both" else {}
+        if part == "supervisor":
+            actor = _actor_on_disk(out)
+        metrics = {"actor": {}, **previous.get("metrics", {}), **metrics}
+        wall = {**previous.get("wall_time_s", {}), **wall}
+        if sup_counts is None:
+            sup_counts = {k: v for k, v in previous.get("data", {}).items() if k.startswith("supervisor_")}
+        actor_done = actor["step"] >= actor_config.train.steps
         finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
                 "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(train),

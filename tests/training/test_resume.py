@@ -39,3 +39,25 @@ def test_parts_train_separately_into_one_folder_servable_when_both_are_done(stor
     card = json.loads((out / "model_card.json").read_text())
     assert {"actor", "supervisor"} <= set(card["metrics"]) and card["metrics"]["actor"]["validation_history"]
     assert "supervisor" in card["wall_time_s"] and "actor" in card["wall_time_s"]
+
+
+def test_parts_at_once_the_last_to_finish_sees_the_other_and_makes_it_servable(store, tmp_path):
+    """As documented, one part per core at the same time. The supervisor trains longer here, so the
+    actor part ends while it still runs: at its own end the supervisor part must read the actor's
+    progress and results afresh (it used to keep what it saw at its start: never servable)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ci_sizes import CI_SUPERVISOR
+
+    slow = {**CI_SUPERVISOR, "train": {**CI_SUPERVISOR["train"], "epochs": 8}}
+    recipe = load_recipe(write_recipe(tmp_path / "r", "at_once", supervisor_overrides=slow))
+    out = tmp_path / "at_once"
+    with ThreadPoolExecutor(2) as pool:
+        sup = pool.submit(pretrain, recipe, store, out, progress=False, part="supervisor")
+        actor = pool.submit(pretrain, recipe, store, out, progress=False, part="actor").result()
+        sup = sup.result()
+    assert not actor.finished, "precondition: the actor part ended first"
+    assert sup.finished and (out / "backend.yaml").is_file()
+    card = json.loads((out / "model_card.json").read_text())
+    assert card["metrics"]["actor"]["validation_history"] and "assessment_accuracy" in card["metrics"]["supervisor"]
+    assert {"actor", "supervisor"} <= set(card["wall_time_s"])
