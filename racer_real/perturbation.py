@@ -212,12 +212,16 @@ class PerturbationSampler:
             return Perturbation(kind=crucial.kind, keyframe_index=crucial.index, expert=expert, mistake=mistake,
                                 recovery=recovery, mode=mode, position_offset_m=offset_m,
                                 rotation_offset_deg=offset_deg, attempts=attempt)
+        causes = []
+        if outside:
+            causes.append(f"{outside} fell outside the bounds {self.config.bounds} (widen them or lower the noise)")
+        if too_small:
+            causes.append(f"{too_small} moved less than {self.config.min_position_change_m} m and "
+                          f"{self.config.min_rotation_change_deg} deg from the expert (the keyframe and its reference "
+                          f"pose nearly coincide: raise the noise or lower the minimum change)")
         raise ConfigError(f"no {crucial.kind.value} perturbation of keyframe {crucial.index} at "
-                          f"{np.round(expert.position, 3).tolist()} in {self.config.max_attempts} draws: {outside} "
-                          f"fell outside the bounds {self.config.bounds} (widen them or lower the noise), {too_small} "
-                          f"moved less than {self.config.min_position_change_m} m and "
-                          f"{self.config.min_rotation_change_deg} deg (its keyframe and reference pose nearly "
-                          f"coincide: raise the noise or lower the minimum change)")
+                          f"{np.round(expert.position, 3).tolist()} in {self.config.max_attempts} draws: "
+                          + "; ".join(causes))
 
     def sample_all(self, keyframes: Sequence[Waypoint], per_keyframe: int | None = None,
                    approach_paths: Mapping[int, Sequence[Waypoint]] | None = None) -> list[Perturbation]:

@@ -11,16 +11,19 @@ APPROACH_M = 0.10  # pre-grasp / pre-place height above the target
 HOME_YAW_RAD = 0.0  # yaw of the TCP's x axis at the Panda's home pose (measured by FK)
 
 
-HALF_TURN, QUARTER_TURN = np.pi, np.pi / 2
+HALF_TURN, QUARTER_TURN, ROUND = np.pi, np.pi / 2, 0.0  # how often an object's look repeats as it turns
 
 
 def closest_yaw(yaw: float, period: float = HALF_TURN) -> float:
     """The equivalent grasp yaw nearest the home yaw, so joint 7 stays well inside its limits.
 
     A parallel gripper is symmetric under a half turn; a grasp across a square face also under a
-    quarter turn (`period=QUARTER_TURN`). One yaw per look of the object keeps the label learnable:
-    poses that the camera cannot tell apart get the same grasp.
+    quarter turn (`period=QUARTER_TURN`); a round object looks the same at every yaw (`ROUND`: the
+    home yaw). One yaw per look of the object keeps the label learnable: poses that the camera
+    cannot tell apart get the same grasp.
     """
+    if period == ROUND:
+        return HOME_YAW_RAD
     candidates = yaw + period * np.arange(-8, 9)
     return float(candidates[np.argmin(np.abs(candidates - HOME_YAW_RAD))])
 

@@ -9,7 +9,7 @@ import numpy as np
 from racer_real.contracts import Waypoint
 from racer_real.tasks.base import SceneObject, Task, Variation
 from racer_real.tasks.scene import FOOT_PROUD_M, link_xml, model_sdf, open_box_parts, pose_xyz_yaw, rigid_object_sdf
-from racer_real.tasks.grasping import HOME_YAW_RAD, closest_yaw, grasp_keyframes, place_keyframes
+from racer_real.tasks.grasping import HALF_TURN, ROUND, closest_yaw, grasp_keyframes, place_keyframes
 
 # name -> (shape, dims, colour, mass kg); sizes of real fruit, graspable by the 8 cm Franka hand.
 FRUITS = {
@@ -76,13 +76,10 @@ class PickAndPlaceFruit(Task):
         fruit, container = variation.target
         X_fruit = station.body_pose(fruit)
         shape = FRUITS[fruit][0]
-        # Close across the fruit's narrow axis: the long axis is the body x for banana and lemon. A
-        # round apple looks the same at every yaw: its body yaw is invisible, so the home yaw.
-        if shape == "sphere":
-            yaw = HOME_YAW_RAD
-        else:
-            long_axis = X_fruit[:3, 2] if shape == "capsule" else X_fruit[:3, 0]
-            yaw = closest_yaw(np.arctan2(long_axis[1], long_axis[0]))
+        # Close across the fruit's narrow axis: the long axis is the body x for banana and lemon; the
+        # round apple's body yaw is invisible.
+        long_axis = X_fruit[:3, 2] if shape == "capsule" else X_fruit[:3, 0]
+        yaw = closest_yaw(np.arctan2(long_axis[1], long_axis[0]), ROUND if shape == "sphere" else HALF_TURN)
         grasp_z = max(self._rest_height(fruit), 0.018)
         keyframes = grasp_keyframes(X_fruit[:3, 3] * [1, 1, 0] + [0, 0, grasp_z], yaw)
         X_c = station.body_pose(container.replace(" ", "_"))

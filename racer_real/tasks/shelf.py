@@ -22,7 +22,7 @@ import numpy as np
 
 from racer_real.contracts import Waypoint
 from racer_real.tasks.base import GoalChange, SceneObject, Task, Variation
-from racer_real.tasks.grasping import APPROACH_M, HOME_YAW_RAD, QUARTER_TURN, closest_yaw, lift
+from racer_real.tasks.grasping import APPROACH_M, HALF_TURN, QUARTER_TURN, ROUND, closest_yaw, lift
 from racer_real.tasks.scene import contact_spheres_xml, link_xml, model_sdf, pose_xyz_yaw, rigid_object_sdf, \
     top_down_grasp
 
@@ -66,9 +66,7 @@ def _grasp_yaw(item: str, X_item: np.ndarray) -> float:
     """Across two faces of the square juice box (a quarter turn looks the same); the round soup can
     at the home yaw (its body yaw is invisible)."""
     shape, dims = ITEMS[item][:2]
-    if shape == "cylinder":
-        return HOME_YAW_RAD
-    period = QUARTER_TURN if np.isclose(dims[0], dims[1]) else np.pi
+    period = ROUND if shape == "cylinder" else QUARTER_TURN if np.isclose(dims[0], dims[1]) else HALF_TURN
     return closest_yaw(np.arctan2(X_item[1, 0], X_item[0, 0]), period)
 
 

@@ -97,7 +97,8 @@ class StackBlocks(Task):
                 keyframes.append(Waypoint.from_pose(lift(X_now, clear_z - X_now[2, 3]), gripper_open=True,
                                                     ignore_collision=True))
             # Fingers across two faces, where the TCP will be once it holds the block.
-            X_ee = top_down_grasp(X_top[:3, 3] * [1, 1, 0] + [0, 0, GRASP_Z_M], closest_yaw(_yaw(X_top), QUARTER_TURN))
+            yaw = closest_yaw(_yaw(X_top), QUARTER_TURN)  # a cube looks the same after a quarter turn
+            X_ee = top_down_grasp(X_top[:3, 3] * [1, 1, 0] + [0, 0, GRASP_Z_M], yaw)
             keyframes += grasp_keyframes(X_ee[:3, 3], _yaw(X_ee))
         # Turn the hand so that the block, as it sits in the hand, lines up with the bottom block; the
         # block's offset from the TCP turns with the hand.

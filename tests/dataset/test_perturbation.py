@@ -134,7 +134,7 @@ def test_resampled_until_inside_bounds():
         _samples(impossible, CrucialKind.ALIGNMENT, n=1)
     # Draws that all stay too close to the expert are named as such, not blamed on the bounds.
     timid = PerturbationConfig(min_position_change_m=5.0, min_rotation_change_deg=179.0, max_attempts=20)
-    with pytest.raises(ConfigError, match="0 fell outside the bounds .*, 20 moved less than 5.0 m"):
+    with pytest.raises(ConfigError, match=r"draws: 20 moved less than 5.0 m"):
         _samples(timid, CrucialKind.PLACE, n=1)
 
 

@@ -2,7 +2,6 @@
 looks the same (any turn of a round one, a quarter turn of a square box, a half turn of a lemon)
 leaves the grasp label unchanged, and a visible turn turns it."""
 
-import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 

@@ -9,12 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 import yaml
 
 from racer_real.contracts import CameraIntrinsics, Observation, Waypoint
 from racer_real.dataset.schema import Episode, EpisodeInfo, Instructions, SceneObject, Step, TransitionType
-from racer_real.dataset.store import EpisodeStore
 
 from ci_sizes import CI_SUPERVISOR, ci_actor
 
