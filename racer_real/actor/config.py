@@ -69,6 +69,11 @@ class ActorConfig:
     # features pooled by the heatmap) join the patch tokens, and training pools them at the target
     # location instead of the still-diffuse predicted one. Off reproduces RVT's head exactly.
     local_rotation_features: bool = False
+    # Language into the per-view layers (FiLM): the masked mean of the language tokens scales and
+    # shifts every view's tokens before each per-view block, so the views attend within the
+    # object the goal names before the joint layers see the text. Zero-initialised (starts as
+    # the plain MVT); off reproduces RVT's per-view layers exactly.
+    language_film: bool = False
     heatmap_sigma_px: float = 1.5  # Gaussian translation target (RVT: 1.5)
     language_encoder: str = "minilm"  # "minilm" (packaged all-MiniLM-L6-v2) or "t5" (local checkpoint)
     language_model_path: str = ""  # T5 only: local folder with config.json, weights and tokenizer

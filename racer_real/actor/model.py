@@ -2,7 +2,7 @@
 
 images (B, V, 7, H, W) + proprio (B, 9) + language tokens (B, L, Dl)
   -> stem conv -> patchify -> + proprio + view/patch embeddings
-  -> per-view layers (attention inside each view)
+  -> per-view layers (attention inside each view; optionally FiLM-conditioned on the language)
   -> joint layers (all views' patches and the language tokens; padded tokens masked)
   -> heatmap decoder per view (translation) and a global head (rotation bins, gripper, collision).
 """
@@ -60,6 +60,11 @@ class MultiViewTransformer(nn.Module):
         self.language = nn.Linear(language_dim, D)
         self.language_pos = nn.Parameter(torch.randn(c.max_language_tokens, D) * 0.02)
         self.per_view = nn.ModuleList(Block(D, c.heads, c.mlp_ratio, c.dropout) for _ in range(c.per_view_layers))
+        if c.language_film:
+            # (scale, shift) per per-view block; zero weights make it the identity at the start.
+            self.film = nn.Linear(D, 2 * D * c.per_view_layers)
+            nn.init.zeros_(self.film.weight)
+            nn.init.zeros_(self.film.bias)
         self.joint = nn.ModuleList(Block(D, c.heads, c.mlp_ratio, c.dropout) for _ in range(c.joint_layers))
         self.norm = nn.LayerNorm(D)
         # Translation: each patch token unfolds into its patch x patch pixels (pixel shuffle), then a
@@ -87,12 +92,18 @@ class MultiViewTransformer(nn.Module):
         tok = self.patchify(stem).flatten(2).transpose(1, 2)  # (B*V, P, D)
         tok = tok + self.proprio(proprio).repeat_interleave(V, dim=0)[:, None, :]
         tok = tok + self.view_pos.repeat(B, 1, 1)
-        for block in self.per_view:
+        L = lang.shape[1]
+        lang_tok = self.language(lang) + self.language_pos[:L]  # (B, L, D)
+        if c.language_film:
+            weights = lang_mask.to(lang_tok.dtype)[..., None]  # (B, L, 1)
+            sentence = (lang_tok * weights).sum(1) / weights.sum(1).clamp(min=1)  # (B, D)
+            film = self.film(sentence).repeat_interleave(V, dim=0).view(B * V, -1, 2, D)  # (B*V, layers, 2, D)
+        for i, block in enumerate(self.per_view):
+            if c.language_film:
+                tok = tok * (1 + film[:, i, 0, None]) + film[:, i, 1, None]
             tok = block(tok)
         P = tok.shape[1]
         tok = tok.reshape(B, V * P, D)  # (B, V*P, D)
-        L = lang.shape[1]
-        lang_tok = self.language(lang) + self.language_pos[:L]  # (B, L, D)
         keep = torch.cat([torch.ones(B, V * P, dtype=torch.bool, device=tok.device), lang_mask], dim=1)
         x = torch.cat([tok, lang_tok], dim=1)  # (B, V*P + L, D)
         for block in self.joint:

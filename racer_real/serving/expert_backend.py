@@ -62,9 +62,16 @@ def variation_for_goal(task, text: str):
     return max(found, key=lambda v: len(v.goal)) if found else None
 
 
-def _rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+#: A half turn about the TCP's approach axis (+Z_EE): the parallel gripper looks and grasps the same.
+_HALF_TURN_ABOUT_APPROACH = np.diag([-1.0, -1.0, 1.0])
+
+
+def _gripper_rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Angle between two gripper orientations, up to the gripper's half-turn symmetry."""
+    def angle(R: np.ndarray) -> float:
+        cos = (np.trace(R_a.T @ R) - 1.0) / 2.0
+        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return min(angle(R_b), angle(R_b @ _HALF_TURN_ABOUT_APPROACH))
 
 
 @dataclasses.dataclass
@@ -160,11 +167,12 @@ class ScriptedExpertBackend(PolicyBackend):
         return plan
 
     def reached(self, obs: Observation, waypoint: Waypoint) -> bool:
-        """The observed end effector has reached `waypoint` (pose within the tolerances, same gripper state)."""
+        """The observed end effector has reached `waypoint` (pose within the tolerances, same gripper
+        state); a grasp turned half a turn about the approach axis is the same grasp."""
         X = obs.X_BaseEE
         return (obs.gripper_open == waypoint.gripper_open
                 and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
-                and _rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
+                and _gripper_rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
 
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never

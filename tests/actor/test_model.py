@@ -84,3 +84,24 @@ def test_local_rotation_features_pool_where_the_focus_points(ci_config):
     plain = MultiViewTransformer(ci_config, 384).eval()
     with torch.no_grad():
         assert torch.equal(plain(**x, focus=corner)["rotation"], plain(**x)["rotation"])
+
+
+def test_language_film_brings_the_text_into_the_per_view_layers(ci_config):
+    # Without joint layers the plain MVT's heatmap cannot see the text; with FiLM it does.
+    no_joint = dataclasses.replace(ci_config, joint_layers=0)
+    x = _inputs(no_joint)
+    other_text = dict(x, lang=torch.roll(x["lang"], 1, dims=0), lang_mask=x["lang_mask"])
+    torch.manual_seed(0)
+    plain = MultiViewTransformer(no_joint, 384).eval()
+    film_config = dataclasses.replace(no_joint, language_film=True)
+    film = MultiViewTransformer(film_config, 384).eval()
+    missing, unexpected = film.load_state_dict(plain.state_dict(), strict=False)
+    assert set(missing) == {"film.weight", "film.bias"} and not unexpected
+    with torch.no_grad():
+        assert torch.equal(plain(**x)["heatmap"], plain(**other_text)["heatmap"])
+        # Zero-initialised, FiLM starts as the plain model ...
+        assert torch.allclose(film(**x)["heatmap"], plain(**x)["heatmap"], atol=1e-6)
+        torch.nn.init.normal_(film.film.weight, std=0.1)
+        # ... and once trained, each text conditions every view's heatmap.
+        a, b = film(**x)["heatmap"], film(**other_text)["heatmap"]
+    assert not torch.allclose(a[0], b[0]) and not torch.allclose(a[1], b[1])

@@ -27,10 +27,10 @@ def _eval_loss(config, model, samples, encoder) -> float:
     return float(loss)
 
 
-@pytest.mark.parametrize("local_rotation_features", [False, True])
-def test_training_lowers_the_loss_on_a_synthetic_task(ci_config, minilm, tmp_path, local_rotation_features):
+@pytest.mark.parametrize("options", [{}, {"local_rotation_features": True, "language_film": True}])
+def test_training_lowers_the_loss_on_a_synthetic_task(ci_config, minilm, tmp_path, options):
     config = dataclasses.replace(ci_config, train=dataclasses.replace(ci_config.train, augment=False, steps=15),
-                                 local_rotation_features=local_rotation_features)
+                                 **options)
     samples = scene_samples(8, seed=0)
     torch.manual_seed(config.train.seed)  # train_actor initialises from this seed
     before = _eval_loss(config, MultiViewTransformer(config, minilm.dim), samples, minilm)

@@ -1,5 +1,7 @@
 """The evaluation's scripted instructor, driven in the twin by an arm that does what it is told."""
 
+import dataclasses
+
 import numpy as np
 
 from racer_real.contracts import Waypoint
@@ -11,13 +13,19 @@ from racer_real.station import DrakeStation, load_scenario
 TASK, SEED = "pick_and_place_fruit", 0  # banana -> green tray, 5 expert motions
 
 
-def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss():
+def _started(mode: str, episode_id: str):
+    """The twin at the test episode and an instructor of `mode` started on it."""
     station = DrakeStation(load_scenario(None), task=TASK, seed=0)
     station.reset(seed=SEED)
-    env = SimEnvironment(station, episode_id="instructor-test")
+    env = SimEnvironment(station, episode_id=episode_id)
+    instructor = ExpertInstructor(mode)
+    instructor.start(env)
+    return station, env, instructor
+
+
+def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss():
+    station, env, oracle = _started("oracle", "instructor-test")
     names = [o.name for o in station.task.scene_objects(station)]
-    oracle = ExpertInstructor("oracle")
-    oracle.start(env)
     texts, missed = [], False
     for _ in range(12):
         obs = env.observe()
@@ -45,11 +53,8 @@ def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss(
 
 
 def test_scripted_human_corrects_only_a_wrong_supervisor_instruction():
-    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
-    station.reset(seed=SEED)
-    env = SimEnvironment(station, episode_id="human-test")
-    human, oracle = ExpertInstructor("human"), ExpertInstructor("oracle")
-    human.start(env)
+    station, env, human = _started("human", "human-test")
+    oracle = ExpertInstructor("oracle")
     oracle.start(env)
     obs = env.observe()
     assert human.before_step(obs, env.goal) is None  # RACER+H: the supervisor speaks first
@@ -63,12 +68,26 @@ def test_scripted_human_corrects_only_a_wrong_supervisor_instruction():
 
 def test_a_step_asked_again_without_a_motion_is_not_called_a_miss():
     # The server held the step (or the validator refused it): nothing moved, so nothing went wrong.
-    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
-    station.reset(seed=SEED)
-    env = SimEnvironment(station, episode_id="instructor-hold")
-    oracle = ExpertInstructor("oracle")
-    oracle.start(env)
+    _, env, oracle = _started("oracle", "instructor-hold")
     obs = env.observe()
     first = oracle.before_step(obs, env.goal)
     assert oracle.before_step(obs, env.goal) == first
+    oracle.close()
+
+
+def test_a_grasp_turned_half_a_turn_about_its_approach_axis_counts_as_reached():
+    station, env, oracle = _started("oracle", "instructor-symmetry")
+    oracle.before_step(env.observe(), env.goal)
+    target = oracle._asked
+    station.arm.execute(target)
+    obs = env.observe()
+    assert oracle.expert.reached(obs, target)
+
+    def turned(degrees: float):
+        c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+        about_approach = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        return dataclasses.replace(obs, X_BaseEE=obs.X_BaseEE @ about_approach)
+
+    assert oracle.expert.reached(turned(180.0), target)  # the parallel gripper's symmetry
+    assert not oracle.expert.reached(turned(90.0), target) and not oracle.expert.reached(turned(30.0), target)
     oracle.close()

@@ -9,14 +9,21 @@ from training_support import TRAINING_DIR, write_recipe
 
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour")
-ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue")  # no supervisor, the annotated instructions as given
+ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour")
+CONTINUE = ("supervisor_continue",)  # more epochs of a trained tiny supervisor, in full  # no supervisor, the annotated instructions as given
 
 
-@pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY)
+@pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY + CONTINUE)
 def test_shipped_recipe_builds_its_configs(name):
     recipe = load_recipe(TRAINING_DIR / f"{name}.yaml")
     actor = recipe.actor()
     assert actor.train.steps >= 1
+    if name in CONTINUE:
+        trained = load_recipe(TRAINING_DIR / "racer_tiny_hour.yaml").supervisor()
+        adapted = recipe.adapt_supervisor(trained, "/runs/sim/supervisor")
+        assert adapted.pretrained_dir == "/runs/sim/supervisor" and not adapted.lora.enabled
+        assert adapted.tiny == trained.tiny and adapted.train.lr < trained.train.lr
+        return
     if name in ACTOR_ONLY:
         assert not recipe.has_supervisor and recipe.instruction_field == "rich"
         return
@@ -79,4 +86,4 @@ def test_missing_config_file_is_named(tmp_path):
 
 def test_every_recipe_is_tested():
     model_configs = {"actor_tiny", "actor_paper", "supervisor_tiny", "supervisor_paper"}
-    assert {p.stem for p in TRAINING_DIR.glob("*.yaml")} - model_configs == set(SHIPPED + ACTOR_ONLY)
+    assert {p.stem for p in TRAINING_DIR.glob("*.yaml")} - model_configs == set(SHIPPED + ACTOR_ONLY + CONTINUE)
