@@ -122,15 +122,16 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         metrics, wall, sup_counts = {}, {"data": data_s}, None
         if part != "supervisor":
             actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
-            metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
+            if actor["step"] > actor["start"]:  # re-run when finished, it trained nothing: keep the card's numbers
+                metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
         if supervisor_config is not None and _rank() == 0 and (
                 part == "supervisor" or (part == "both" and actor["step"] >= actor_config.train.steps)):
             sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
             metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
             sup_counts = sup["counts"]
-        # The other part may have run, or finished, in another process while this one trained: read
-        # its progress and results only now.
-        previous = out.card() if part != "both" else {}
+        # The other part may have run, or finished, in another process while this one trained (and an
+        # earlier run may have trained what this one found done): read their results only now.
+        previous = out.card()
         if part == "supervisor":
             actor = _actor_on_disk(out)
         metrics = {"actor": {}, **previous.get("metrics", {}), **metrics}

@@ -23,8 +23,12 @@ def test_resume_continues_from_the_step_it_stopped_at(store, tmp_path):
     assert whole.actor_start_step == 0
     a, b = load_file(tmp_path / "split/actor/model.safetensors"), load_file(tmp_path / "whole/actor/model.safetensors")
     assert all((a[k] == b[k]).all() for k in a), "a resumed run must take the same steps as an uninterrupted one"
+    trained = json.loads((tmp_path / "whole" / "model_card.json").read_text())
     again = pretrain(recipe, store, tmp_path / "whole", progress=False)  # finished: nothing left to do
     assert (again.actor_start_step, again.actor_step) == (6, 6)
+    # ... and the card keeps the numbers of the run that trained (it used to say 0 steps, NaN loss).
+    assert again.card["metrics"]["actor"] == trained["metrics"]["actor"]
+    assert again.card["wall_time_s"]["actor"] == trained["wall_time_s"]["actor"]
 
 
 def test_parts_train_separately_into_one_folder_servable_when_both_are_done(store, tmp_path):
