@@ -16,6 +16,7 @@ scripted expert. Only the twin has an expert: there is no instructor on hardware
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 
@@ -32,6 +33,22 @@ from racer_real.serving.protocol import StepRequest
 logger = logging.getLogger(__name__)
 
 INSTRUCTION_SOURCES = ("supervisor", "oracle", "human")
+
+
+@dataclasses.dataclass
+class _ReachCounts:
+    first_tries: int = 0
+    first_reached: int = 0
+    retries: int = 0
+    retry_reached: int = 0
+
+    def count(self, *, retry: bool, reached: bool) -> None:
+        if retry:
+            self.retries += 1
+            self.retry_reached += reached
+        else:
+            self.first_tries += 1
+            self.first_reached += reached
 
 
 class ExpertInstructor:
@@ -53,12 +70,21 @@ class ExpertInstructor:
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
         self._moved = False  # a motion ran since the last instruction (a held step is asked again as is)
+        self._asked_again = False  # the last instruction asked again for a keyframe the arm had missed
+        self._reach = _ReachCounts()
 
     def start(self, environment) -> None:
         """A new episode in `environment` (a `SimEnvironment`)."""
         self._station = environment.station
         self._sim_episode = environment.sim_episode()
-        self._history, self._asked, self._moved = [], None, False
+        self._history, self._asked, self._moved, self._asked_again = [], None, False, False
+        self._reach = _ReachCounts()
+
+    def reach_counts(self) -> dict[str, int]:
+        """This episode's motions so far, judged when the next instruction is written: how many
+        reached the keyframe they were told on the first try, and after a miss (does the actor
+        follow a correction?). The last motion of an episode has no judge and is not counted."""
+        return dataclasses.asdict(self._reach)
 
     # ---------------------------------------------------------------- what the robot loop calls
     def before_step(self, observation: Observation, goal: str) -> str | None:
@@ -98,8 +124,12 @@ class ExpertInstructor:
         if reply.waypoint is None:
             return None
         reason = ""
-        if self._moved and self._asked is not None and not self.expert.reached(observation, self._asked):
-            reason = failure_reason(as_waypoint(observation), self._asked) or ""
+        if self._moved and self._asked is not None:
+            reached = self.expert.reached(observation, self._asked)
+            self._reach.count(retry=self._asked_again, reached=reached)
+            self._asked_again = not reached
+            if not reached:
+                reason = failure_reason(as_waypoint(observation), self._asked) or ""
         self._asked, self._moved = reply.waypoint, False
         current = Step.from_observation(observation, reply.waypoint, failure_reason=reason)
         objects = self._objects()

@@ -17,7 +17,10 @@ def summarise(records: list[dict]) -> dict:
     by = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))  # variant -> task -> group -> [success]
     changes = defaultdict(lambda: defaultdict(list))
     interventions, motions = defaultdict(int), defaultdict(int)
+    reach = defaultdict(lambda: defaultdict(int))  # variant -> the instructor's reach counts, summed
     for r in records:
+        for key, value in (r.get("reach") or {}).items():
+            reach[r["variant"]][key] += int(value)
         interventions[r["variant"]] += int(r.get("interventions") or 0)
         motions[r["variant"]] += int(r.get("motions") or 0)
         by[r["variant"]][r["task"]][r["seed_group"]].append(bool(r["success"]))
@@ -41,15 +44,25 @@ def summarise(records: list[dict]) -> dict:
                           "goal_change_rate": float(100.0 * np.mean(all_gc)) if all_gc else None,
                           # RACER+H: the share of executed steps whose instruction the scripted human gave
                           "intervention_rate": (float(100.0 * interventions[variant] / motions[variant])
-                                                if interventions[variant] and motions[variant] else None)}
+                                                if interventions[variant] and motions[variant] else None),
+                          # oracle / human: the share of motions that reached the expert keyframe they
+                          # were told, on the first try and when asked again after a miss
+                          "first_try_reach_rate": _rate(reach[variant], "first_reached", "first_tries"),
+                          "retry_reach_rate": _rate(reach[variant], "retry_reached", "retries")}
         summary[variant] = out
     return summary
 
 
+def _rate(counts: dict, part: str, whole: str) -> float | None:
+    return float(100.0 * counts[part] / counts[whole]) if counts.get(whole) else None
+
+
 def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
     helped = any(row["average"].get("intervention_rate") is not None for row in summary.values())
-    header = "| variant | " + " | ".join(tasks) + " | average | goal change |" + (" interventions |" if helped else "")
-    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped)]
+    judged = any(row["average"].get("first_try_reach_rate") is not None for row in summary.values())
+    header = ("| variant | " + " | ".join(tasks) + " | average | goal change |" + (" interventions |" if helped else "")
+              + (" keyframe reached: first try / after a miss |" if judged else ""))
+    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped + judged)]
     for variant, row in summary.items():
         cells = []
         for task in tasks:
@@ -61,8 +74,15 @@ def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
         if helped:
             rate = avg.get("intervention_rate")
             line += " – |" if rate is None else f" {rate:.1f}% |"
+        if judged:
+            first, retry = (avg.get("first_try_reach_rate"), avg.get("retry_reach_rate"))
+            line += f" {_percent(first)} / {_percent(retry)} |"
         lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+def _percent(rate: float | None) -> str:
+    return "–" if rate is None else f"{rate:.0f}%"
 
 
 def bar_chart(summary: dict, tasks: tuple[str, ...], out: Path, title: str) -> Path:

@@ -88,6 +88,7 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     return {**dataclasses.asdict(spec), "key": spec.key, "goal": env.goal, "new_goal": new_goal,
             "success": bool(result.success), "outcome": result.outcome.value, "motions": result.motions,
             "holds": result.holds, "interventions": result.interventions, "message": result.message,
+            "reach": instructor.reach_counts() if instructor is not None else None,
             "log_folder": result.log_folder, "wall_s": round(time.time() - t0, 2)}
 
 

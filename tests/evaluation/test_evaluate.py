@@ -2,6 +2,7 @@ import json
 
 from racer_real.evaluate import main
 from racer_real.evaluation.protocol import EvalConfig, plan_episodes
+from racer_real.evaluation.report import markdown_table, summarise
 
 
 def test_protocol_has_the_papers_goal_change_share_and_shared_seeds():
@@ -43,3 +44,19 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     final = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
     assert len(final) == lines_before + 2 and not final[-1].get("error") and final[-1]["key"] == crashed["key"]
     assert json.loads(result_json.read_text())["errors"] == 0
+
+
+def test_the_table_says_how_often_the_told_keyframe_is_reached_first_try_and_after_a_miss():
+    def record(variant, index, success, reach):
+        return {"variant": variant, "task": "open_drawer", "seed_group": 0, "index": index, "goal_change": False,
+                "success": success, "motions": 5, "interventions": 0, "reach": reach}
+    records = [record("ORACLE", 0, True, {"first_tries": 3, "first_reached": 3, "retries": 0, "retry_reached": 0}),
+               record("ORACLE", 1, False, {"first_tries": 1, "first_reached": 0, "retries": 10, "retry_reached": 1}),
+               record("SUPERVISOR", 0, False, None)]  # no instructor: nothing judged (and older records)
+    summary = summarise(records)
+    assert summary["ORACLE"]["average"]["first_try_reach_rate"] == 75.0
+    assert summary["ORACLE"]["average"]["retry_reach_rate"] == 10.0
+    assert summary["SUPERVISOR"]["average"]["retry_reach_rate"] is None
+    table = markdown_table(summary, ("open_drawer",))
+    assert "keyframe reached: first try / after a miss" in table
+    assert "| 75% / 10% |" in table and "| – / – |" in table

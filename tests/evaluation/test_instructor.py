@@ -49,6 +49,11 @@ def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss(
     miss = next(i for i, t in enumerate(texts) if read_instruction(t, names).gripper == "close")
     assert read_instruction(texts[miss + 1], names).gripper == "close"
     assert len(texts[miss + 1]) > len(texts[miss])  # the same move, now with what went wrong first
+    # Every motion but the last is judged by the next instruction: one first try missed, its retry reached.
+    counts = oracle.reach_counts()
+    assert counts == {"first_tries": 4, "first_reached": 3, "retries": 1, "retry_reached": 1}, counts
+    oracle.start(env)
+    assert oracle.reach_counts() == {"first_tries": 0, "first_reached": 0, "retries": 0, "retry_reached": 0}
     oracle.close()
 
 
