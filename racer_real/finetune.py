@@ -37,7 +37,7 @@ def _run(args) -> dict:
 
     report = finetune(recipe_from_args(args), args.store, args.out, from_sim=None if args.scratch else args.from_sim,
                       stop_after=args.stop_after, progress=not args.no_progress, part=args.part)
-    return summarise(report)
+    return summarise(report, args.part)
 
 
 def main(argv=None) -> int:

@@ -31,7 +31,7 @@ def _run(args) -> dict:
     from racer_real.training.pipeline import pretrain
 
     return summarise(pretrain(recipe_from_args(args), args.store, args.out, stop_after=args.stop_after,
-                              progress=not args.no_progress, part=args.part))
+                              progress=not args.no_progress, part=args.part), args.part)
 
 
 def main(argv=None) -> int:

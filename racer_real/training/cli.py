@@ -28,12 +28,15 @@ def recipe_from_args(args):
     return load_recipe(args.recipe, {"seed": args.seed, "actor_overrides": seed, "supervisor_overrides": seed})
 
 
-def summarise(report) -> dict:
+def summarise(report, part: str = "both") -> dict:
     """Print the outcome and return the JSON result of a training command."""
     card = report.card
     actor = card["metrics"]["actor"]
-    print(f"{report.mode}: actor steps {report.actor_start_step} -> {report.actor_step} of {report.actor_total_steps}"
-          f" ({actor.get('s_per_step', float('nan')):.2f} s/step)")
+    if part == "supervisor":
+        print(f"{report.mode}: supervisor part (the actor is at step {report.actor_step} of {report.actor_total_steps})")
+    else:
+        print(f"{report.mode}: actor steps {report.actor_start_step} -> {report.actor_step} of "
+              f"{report.actor_total_steps} ({actor.get('s_per_step', float('nan')):.2f} s/step)")
     for stage, metrics in card["metrics"].items():
         shown = {k: round(v, 4) if isinstance(v, float) else v for k, v in metrics.items()
                  if not isinstance(v, (list, dict))}
@@ -42,8 +45,9 @@ def summarise(report) -> dict:
     if report.finished:
         print(f"checkpoint: {report.out_dir} (serve it: python -m racer_real.serve --checkpoint {report.out_dir})")
     elif report.actor_step < report.actor_total_steps:
-        print(f"the actor is at step {report.actor_step} of {report.actor_total_steps}: run the same command without "
-              "--stop-after (and with --part actor or both) to continue")
+        how = "with --part actor (or both)" if part == "supervisor" else "without --stop-after"
+        print(f"the actor is at step {report.actor_step} of {report.actor_total_steps}: run the same command {how} "
+              "to continue")
     else:
         print("the actor is done but the supervisor is not: run the same command with --part supervisor (or both)")
     return {"out_dir": str(report.out_dir), "mode": report.mode, "finished": report.finished,
