@@ -45,10 +45,10 @@ class _ReachCounts:
     def count(self, *, retry: bool, reached: bool) -> None:
         if retry:
             self.retries += 1
-            self.retry_reached += reached
+            self.retry_reached += int(reached)
         else:
             self.first_tries += 1
-            self.first_reached += reached
+            self.first_reached += int(reached)
 
 
 class ExpertInstructor:

@@ -170,9 +170,9 @@ class ScriptedExpertBackend(PolicyBackend):
         """The observed end effector has reached `waypoint` (pose within the tolerances, same gripper
         state); a grasp turned half a turn about the approach axis is the same grasp."""
         X = obs.X_BaseEE
-        return (obs.gripper_open == waypoint.gripper_open
-                and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
-                and _gripper_rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
+        return bool(obs.gripper_open == waypoint.gripper_open
+                    and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
+                    and _gripper_rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
 
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never

@@ -1,6 +1,7 @@
 """The evaluation's scripted instructor, driven in the twin by an arm that does what it is told."""
 
 import dataclasses
+import json
 
 import numpy as np
 
@@ -52,6 +53,7 @@ def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss(
     # Every motion but the last is judged by the next instruction: one first try missed, its retry reached.
     counts = oracle.reach_counts()
     assert counts == {"first_tries": 4, "first_reached": 3, "retries": 1, "retry_reached": 1}, counts
+    assert json.loads(json.dumps(counts)) == counts  # plain ints: episodes.jsonl once held "0" strings
     oracle.start(env)
     assert oracle.reach_counts() == {"first_tries": 0, "first_reached": 0, "retries": 0, "retry_reached": 0}
     oracle.close()
