@@ -29,6 +29,7 @@ import numpy as np
 from racer_real.config import load_dataclass, to_plain
 from racer_real.contracts import Observation, Waypoint
 from racer_real.errors import ConfigError
+from racer_real.runtime.safety import rotation_between_deg
 from racer_real.serving.backend import PolicyBackend
 from racer_real.serving.protocol import ACTION_CONVENTION, StepReply, StepRequest
 
@@ -68,10 +69,7 @@ _HALF_TURN_ABOUT_APPROACH = np.diag([-1.0, -1.0, 1.0])
 
 def _gripper_rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle between two gripper orientations, up to the gripper's half-turn symmetry."""
-    def angle(R: np.ndarray) -> float:
-        cos = (np.trace(R_a.T @ R) - 1.0) / 2.0
-        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return min(angle(R_b), angle(R_b @ _HALF_TURN_ABOUT_APPROACH))
+    return min(rotation_between_deg(R_a, R_b), rotation_between_deg(R_a, R_b @ _HALF_TURN_ABOUT_APPROACH))
 
 
 @dataclasses.dataclass
