@@ -5,7 +5,8 @@
 One observation comes from the Drake twin (848x480 RGB-D, pick_and_place_fruit) unless --no-station.
 Rows: the end-to-end `ActorPolicy.predict` for the tiny config (untrained weights: latency does not
 depend on them), its parts (perception, render + proprio, language from the cache, network, decode),
-batched prediction for 4 robots, and one forward pass of the paper-size config as the peer.
+batched prediction for 4 robots, the two-stage (coarse-to-fine) tiny actor end to end, and one
+forward pass of the paper-size config as the peer.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ from racer_real.actor.data import collate, sample_from_observation
 from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.language import MiniLMEncoder
 from racer_real.actor.model import MultiViewTransformer, count_parameters
+from racer_real.training.recipe import load_recipe
+
+TWO_STAGE_RECIPE = os.path.join(os.path.dirname(__file__), "..", "training", "actor_two_stage_hour.yaml")
 
 
 def _observation(use_station: bool):
@@ -77,6 +81,11 @@ def main(argv=None) -> int:
                                                                               policy.inputs.cube, 72), args.repeats)))
         med, p90 = _time(lambda: policy.predict_batch([obs] * 4, [goal] * 4, [instruction] * 4), max(3, args.repeats // 3))
         rows.append(("tiny: predict_batch(4 observations), per observation", med / 4, p90 / 4))
+        two = load_recipe(TWO_STAGE_RECIPE).actor()
+        two_stage = ActorPolicy(two, MultiViewTransformer(two, encoder.dim), encoder,
+                                stage_two=MultiViewTransformer(two.stage_two, encoder.dim))
+        rows.append(("tiny two-stage (actor_two_stage_hour): predict end to end",
+                     *_time(lambda: two_stage.predict(obs, goal, instruction), args.repeats)))
         paper_model = MultiViewTransformer(paper, encoder.dim).eval()
         V, S = len(paper.views), paper.image_size_px
         x = dict(images=torch.rand(1, V, 7, S, S), proprio=torch.rand(1, 9), lang=inputs["lang"], lang_mask=inputs["lang_mask"])

@@ -27,6 +27,9 @@ def _load_value(tp, value, where: str):
         args = typing.get_args(tp)
         if value is None and type(None) in args:
             return None
+        others = [arg for arg in args if arg is not type(None)]
+        if len(others) == 1:  # an optional value: its own error says what is wrong
+            return _load_value(others[0], value, where)
         for arg in args:
             if arg is type(None):
                 continue

@@ -47,6 +47,45 @@ def yaw_matrix(yaw_rad: torch.Tensor) -> torch.Tensor:
     return torch.stack([c, -s, z, s, c, z, z, z, o], -1).view(-1, 3, 3)
 
 
+def draw_se3(target_position: torch.Tensor, cube: Cube, xyz_fraction: float, yaw_deg: float,
+             generator: torch.Generator, tries: int = 10) -> tuple[torch.Tensor, torch.Tensor]:
+    """Random (B, 3, 3) yaws and (B, 3) shifts that keep each target inside the scene bounds."""
+    B = target_position.shape[0]
+    size = (cube.upper - cube.lower).cpu()
+    center = ((cube.upper + cube.lower) / 2).cpu()
+    yaw = torch.zeros(B)
+    shift = torch.zeros(B, 3)
+    pending = torch.ones(B, dtype=torch.bool)
+    for _ in range(tries):
+        y = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(yaw_deg)
+        t = (torch.rand(B, 3, generator=generator) * 2 - 1) * xyz_fraction * size
+        p = torch.einsum("bij,bj->bi", yaw_matrix(y), target_position.cpu() - center) + center + t
+        ok = pending & cube.inside_bounds(p)
+        yaw = torch.where(ok, y, yaw)
+        shift = torch.where(ok[:, None], t, shift)
+        pending = pending & ~ok
+        if not pending.any():
+            break
+    return yaw_matrix(yaw), shift  # samples still pending keep the identity
+
+
+def move_points(points: torch.Tensor, R: torch.Tensor, shift: torch.Tensor, cube: Cube) -> torch.Tensor:
+    """(B, ..., 3) base-frame points under the yaw `R` about the bounds centre, then `shift`."""
+    B = points.shape[0]
+    center = ((cube.upper + cube.lower) / 2).to(points)
+    flat = points.reshape(B, -1, 3)
+    moved = torch.einsum("bij,bnj->bni", R.to(points), flat - center) + center + shift.to(points)[:, None]
+    return moved.reshape(points.shape)
+
+
+def unmove_points(points: torch.Tensor, R: torch.Tensor, shift: torch.Tensor, cube: Cube) -> torch.Tensor:
+    """The inverse of `move_points`."""
+    B = points.shape[0]
+    center = ((cube.upper + cube.lower) / 2).to(points)
+    flat = points.reshape(B, -1, 3) - center - shift.to(points)[:, None]
+    return (torch.einsum("bji,bnj->bni", R.to(points), flat) + center).reshape(points.shape)
+
+
 def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: torch.Tensor,
                 target_quat: torch.Tensor, cube: Cube, xyz_fraction: float, yaw_deg: float,
                 generator: torch.Generator, tries: int = 10):
@@ -54,32 +93,10 @@ def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: t
 
     Returns new tensors (inputs are not modified): points, X_BaseEE, target_position, target_quat.
     """
-    B = points.shape[0]
-    size = (cube.upper - cube.lower).to(points)
-    center = ((cube.upper + cube.lower) / 2).to(points)
-    yaw = torch.zeros(B)
-    shift = torch.zeros(B, 3)
-    pending = torch.ones(B, dtype=torch.bool)
-    for _ in range(tries):
-        y = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(yaw_deg)
-        t = (torch.rand(B, 3, generator=generator) * 2 - 1) * xyz_fraction * size.cpu()
-        R = yaw_matrix(y)
-        p = torch.einsum("bij,bj->bi", R, target_position.cpu() - center.cpu()) + center.cpu() + t
-        ok = pending & cube.inside_bounds(p)
-        yaw = torch.where(ok, y, yaw)
-        shift = torch.where(ok[:, None], t, shift)
-        pending = pending & ~ok
-        if not pending.any():
-            break
-    R = yaw_matrix(yaw).to(points)  # (B, 3, 3); samples still pending keep the identity
-    shift = shift.to(points)
-
-    def move(p):  # (B, ..., 3) base-frame points
-        flat = p.reshape(B, -1, 3)
-        return (torch.einsum("bij,bnj->bni", R, flat - center) + center + shift[:, None]).reshape(p.shape)
-
+    R, shift = draw_se3(target_position, cube, xyz_fraction, yaw_deg, generator, tries)
+    R = R.to(points)
     X = X_BaseEE.clone()
     X[:, :3, :3] = R @ X_BaseEE[:, :3, :3]
-    X[:, :3, 3] = move(X_BaseEE[:, :3, 3])
+    X[:, :3, 3] = move_points(X_BaseEE[:, :3, 3], R, shift, cube)
     quat = matrix_to_quat(R @ quat_to_matrix(target_quat))
-    return move(points), X, move(target_position), quat
+    return move_points(points, R, shift, cube), X, move_points(target_position, R, shift, cube), quat

@@ -83,6 +83,13 @@ class ActorConfig:
     bounds_lower: tuple[float, float, float] = SceneBounds().lower
     bounds_upper: tuple[float, float, float] = SceneBounds().upper
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+    # RVT-2's coarse-to-fine second stage: a model of its own that sees the cloud again, at its own
+    # voxel size, inside its own bounds placed around this stage's predicted position (so its
+    # bounds are relative to that position and contain the origin). Its heatmap refines the
+    # position and its rotation replaces this stage's; gripper and collision stay this stage's,
+    # which sees the whole scene. Trained after this stage, on crops around the labelled position
+    # (its SE(3) augmentation stands in for the first stage's error). None: one stage, as RVT.
+    stage_two: ActorConfig | None = None
 
     def __post_init__(self):
         if not self.views or len(set(self.views)) != len(self.views):
@@ -105,6 +112,12 @@ class ActorConfig:
         if self.point_radius_px < 0 or self.max_points < 1 or self.voxel_m < 0:
             raise ConfigError("point_radius_px and voxel_m must be >= 0, max_points >= 1")
         SceneBounds(lower=self.bounds_lower, upper=self.bounds_upper)  # raises if inverted
+        if self.stage_two is not None:
+            if self.stage_two.stage_two is not None:
+                raise ConfigError("stage_two cannot have a stage_two of its own: two stages at most")
+            if not all(lo < 0 < hi for lo, hi in zip(self.stage_two.bounds_lower, self.stage_two.bounds_upper)):
+                raise ConfigError("stage_two bounds are relative to the first stage's position and must contain "
+                                  f"the origin, got {self.stage_two.bounds_lower} .. {self.stage_two.bounds_upper}")
 
     @property
     def bounds(self) -> SceneBounds:
@@ -113,6 +126,11 @@ class ActorConfig:
     @property
     def patches_per_side(self) -> int:
         return self.image_size_px // self.patch_size_px
+
+    @property
+    def total_steps(self) -> int:
+        """Training steps of both stages (stage two trains after stage one, on the same count)."""
+        return self.train.steps + (self.stage_two.train.steps if self.stage_two is not None else 0)
 
 
 PRESETS: dict[str, ActorConfig] = {

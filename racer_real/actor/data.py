@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import torch
 
+from racer_real.actor.config import ActorConfig
 from racer_real.actor.language import format_language
 from racer_real.contracts import Observation, SceneBounds, Waypoint
 from racer_real.errors import DatasetError
@@ -43,6 +44,46 @@ def sample_from_observation(observation: Observation, goal: str, instruction: st
     return ActorSample(points=cloud.points, colors=cloud.colors, gripper_open=observation.gripper_open,
                        gripper_width_m=observation.gripper_width_m, X_BaseEE=np.asarray(observation.X_BaseEE),
                        language=format_language(goal, instruction), target=target)
+
+
+def stage_two_crop(config: ActorConfig, training: bool) -> np.ndarray:
+    """Half extents (3,) of the cloud a stage-two sample keeps around its centre: the stage's bounds,
+    and in training also every point the SE(3) augmentation (yaw about the centre, then a shift)
+    can move into them."""
+    reach = np.maximum(np.abs(config.bounds_lower), np.abs(config.bounds_upper))
+    if not training or not config.train.augment:
+        return reach
+    shift = config.train.augment_xyz_fraction * config.bounds.size
+    xy = np.hypot(reach[0], reach[1]) + np.hypot(shift[0], shift[1])
+    return np.array([xy, xy, reach[2] + shift[2]])
+
+
+def stage_two_centre(position: np.ndarray, scene_bounds: SceneBounds) -> np.ndarray:
+    """Where stage two's bounds sit for a first-stage `position`: the position, inside the scene."""
+    return np.clip(np.asarray(position, dtype=float), scene_bounds.lower, scene_bounds.upper)
+
+
+def stage_two_sample(observation: Observation, goal: str, instruction: str, target: Waypoint,
+                     centre: np.ndarray, scene_bounds: SceneBounds, config: ActorConfig, *,
+                     training: bool) -> ActorSample | None:
+    """The second stage's view of one observation: the cloud again at the stage's own voxel size,
+    cropped around `centre` (the first stage's position; the label's in training) and shifted so
+    that `centre` is the origin, with the arm pose and the target shifted alike. None when nothing
+    of the scene lies there (the first stage's answer then stands)."""
+    centre = stage_two_centre(centre, scene_bounds)
+    half = stage_two_crop(config, training)
+    lower = np.maximum(scene_bounds.lower, centre - half)
+    upper = np.minimum(scene_bounds.upper, centre + half)
+    cloud = observation_to_cloud(observation, SceneBounds(lower=tuple(lower), upper=tuple(upper)),
+                                 voxel_m=config.voxel_m)
+    if len(cloud.points) == 0:
+        return None
+    X = np.array(observation.X_BaseEE, dtype=float)
+    X[:3, 3] -= centre
+    shifted = dataclasses.replace(target, position=np.asarray(target.position, dtype=float) - centre)
+    return ActorSample(points=(cloud.points - centre).astype(np.float32), colors=cloud.colors,
+                       gripper_open=observation.gripper_open, gripper_width_m=observation.gripper_width_m,
+                       X_BaseEE=X, language=format_language(goal, instruction), target=shifted)
 
 
 def samples_from_episodes(episodes, bounds: SceneBounds, voxel_m: float, instruction_field: str = "rich",

@@ -2,42 +2,87 @@
 
 from __future__ import annotations
 
+import dataclasses
+import zlib
 from pathlib import Path
+
+import numpy as np
 
 import torch
 
-from racer_real.actor.checkpoint import load_checkpoint
+from scipy.spatial.transform import Rotation
+
+from racer_real.actor.augment import draw_se3, move_points, unmove_points
+from racer_real.actor.checkpoint import STAGE_TWO_DIR, load_checkpoint
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.data import collate, sample_from_observation
-from racer_real.actor.decode import decode_waypoints
+from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
+from racer_real.actor.decode import bins_to_quat, decode_translation, decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder, build_language_encoder
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.contracts import Observation, Waypoint
+from racer_real.errors import ConfigError
 
 # Placeholder target: samples built at inference carry no label; collate skips targets.
 _NO_TARGET = Waypoint(position=(0.0, 0.0, 0.0), quat_xyzw=(0.0, 0.0, 0.0, 1.0), gripper_open=True,
                       ignore_collision=False)
 
 
+_HALF_TURN = Rotation.from_euler("z", 180, degrees=True)  # about the gripper's approach axis: same grasp
+
+
+def mean_rotation(reference_xyzw: np.ndarray, others_xyzw: np.ndarray) -> Rotation:
+    """The mean of `reference` and `others` (K, 4), each other first turned by the gripper's half turn
+    when that brings it nearer the reference (a parallel gripper cannot tell the two apart, so the
+    predictions may split between them; their plain mean would be neither)."""
+    ref = Rotation.from_quat(reference_xyzw)
+    others = Rotation.from_quat(others_xyzw)
+    flipped = others * _HALF_TURN
+    nearer = (ref.inv() * flipped).magnitude() < (ref.inv() * others).magnitude()
+    aligned = np.where(nearer[:, None], flipped.as_quat(), others.as_quat())
+    return Rotation.from_quat(np.concatenate([ref.as_quat()[None], aligned])).mean()
+
+
+def _request_seed(X_BaseEE: torch.Tensor, text: str) -> int:
+    return zlib.crc32(X_BaseEE.numpy().tobytes() + text.encode())
+
+
 class ActorPolicy:
-    """Wraps a model, its config and its language encoder (all injected; see `from_checkpoint`)."""
+    """Wraps a model, its config and its language encoder (all injected; see `from_checkpoint`), and
+    the second stage's model when `config.stage_two` asks for one."""
 
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
-                 device: str | torch.device = "cpu"):
+                 device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
+                 augmentations: int = 1):
+        """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
+        `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
+        (median position, mean rotation); gripper and collision stay the plain answer's."""
+        if (config.stage_two is None) != (stage_two is None):
+            raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
+        if augmentations < 1:
+            raise ConfigError(f"augmentations must be >= 1 (1 = none), got {augmentations}")
+        self.augmentations = augmentations
         self.config = config
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
         self.inputs = ActorInputs(config, language)
+        self.stage_two = stage_two.to(self.device).eval() if stage_two is not None else None
+        self.stage_two_inputs = ActorInputs(config.stage_two, language) if stage_two is not None else None
 
     @classmethod
     def from_checkpoint(cls, directory: str | Path, device: str | torch.device = "cpu",
                         language: LanguageEncoder | None = None,
-                        language_cache_dir: str | Path | None = None) -> "ActorPolicy":
+                        language_cache_dir: str | Path | None = None, augmentations: int = 1) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
+        stage_two = None
+        if config.stage_two is not None:
+            stage_two_config, stage_two, _ = load_checkpoint(Path(directory) / STAGE_TWO_DIR, device)
+            if stage_two_config != config.stage_two:
+                raise ConfigError(f"{Path(directory) / STAGE_TWO_DIR} holds another stage two than "
+                                  f"{Path(directory) / 'config.yaml'} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
-        return cls(config, model, language, device)
+        return cls(config, model, language, device, stage_two, augmentations)
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -57,4 +102,59 @@ class ActorPolicy:
         # Subsampling at inference is seeded so one observation always gives one answer.
         batch = collate(samples, c.max_points, torch.Generator().manual_seed(0), with_targets=False)
         outputs = self.model(**self.inputs.model_inputs(batch, self.device))
-        return decode_waypoints(outputs, self.inputs.view_matrices, self.inputs.cube, c.rotation_bins)
+        waypoints = decode_waypoints(outputs, self.inputs.view_matrices, self.inputs.cube, c.rotation_bins)
+        if self.augmentations > 1:
+            waypoints = self._augmented(batch, waypoints)
+        if self.stage_two is None:
+            return waypoints
+        return self._refine(observations, goals, instructions, waypoints)
+
+    def _augmented(self, batch: ActorBatch, plain: list[Waypoint]) -> list[Waypoint]:
+        """Test-time augmentation: K - 1 augmented copies of each request in one pass, combined with
+        the plain answer. Seeded by each request itself: one observation, one answer, batched or not."""
+        c, K, cube = self.config, self.augmentations - 1, self.inputs.cube
+        B = len(plain)
+
+        def each(t: torch.Tensor) -> torch.Tensor:  # request-major: b0 x K, b1 x K, ...
+            return t.repeat_interleave(K, 0)
+
+        draws = [draw_se3(torch.tensor(w.position, dtype=torch.float32).expand(K, 3), cube, c.train.augment_xyz_fraction,
+                          c.train.augment_yaw_deg, torch.Generator().manual_seed(_request_seed(X, text)))
+                 for w, X, text in zip(plain, batch.X_BaseEE, batch.texts)]  # per request: batching changes nothing
+        R, shift = torch.cat([r for r, _ in draws]), torch.cat([t for _, t in draws])
+        X = each(batch.X_BaseEE).clone()
+        X[:, :3, :3] = R @ X[:, :3, :3]
+        X[:, :3, 3] = move_points(X[:, :3, 3], R, shift, cube)
+        copies = ActorBatch(points=move_points(each(batch.points), R, shift, cube), colors=each(batch.colors),
+                            valid=each(batch.valid), gripper_open=each(batch.gripper_open),
+                            gripper_width_m=each(batch.gripper_width_m), X_BaseEE=X,
+                            texts=[t for t in batch.texts for _ in range(K)])
+        outputs = self.model(**self.inputs.model_inputs(copies, self.device))
+        positions = decode_translation(outputs["heatmap"], self.inputs.view_matrices, cube).cpu()
+        positions = unmove_points(positions[:, None], R, shift, cube)[:, 0].view(B, K, 3).numpy()
+        quats = bins_to_quat(outputs["rotation"].argmax(-1).cpu().numpy(), c.rotation_bins)
+        rotations = (Rotation.from_matrix(R.numpy()).inv() * Rotation.from_quat(quats)).as_quat().reshape(B, K, 4)
+        combined = []
+        for w, p, q in zip(plain, positions, rotations):
+            position = np.median(np.concatenate([w.position[None], p]), axis=0)
+            combined.append(dataclasses.replace(w, position=position,
+                                                quat_xyzw=mean_rotation(w.quat_xyzw, q).as_quat()))
+        return combined
+
+    def _refine(self, observations, goals, instructions, waypoints: list[Waypoint]) -> list[Waypoint]:
+        """Stage two: position and rotation again from a crop around each first-stage position."""
+        c = self.config.stage_two
+        crops = [stage_two_sample(o, g, i, _NO_TARGET, w.position, self.config.bounds, c, training=False)
+                 for o, g, i, w in zip(observations, goals, instructions, waypoints)]
+        todo = [k for k, crop in enumerate(crops) if crop is not None]
+        if not todo:
+            return waypoints
+        batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0), with_targets=False)
+        outputs = self.stage_two(**self.stage_two_inputs.model_inputs(batch, self.device))
+        fine = decode_waypoints(outputs, self.stage_two_inputs.view_matrices, self.stage_two_inputs.cube,
+                                c.rotation_bins)
+        refined = list(waypoints)
+        for k, f in zip(todo, fine):
+            centre = stage_two_centre(waypoints[k].position, self.config.bounds)
+            refined[k] = dataclasses.replace(waypoints[k], position=f.position + centre, quat_xyzw=f.quat_xyzw)
+        return refined

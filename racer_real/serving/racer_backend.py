@@ -12,6 +12,7 @@ the instruction, as it did in training (`instruction_field: none`).
     actor: actor            # folders relative to the checkpoint folder
     supervisor: supervisor  # "" for an actor-only checkpoint
     device: auto            # auto = cuda when available
+    actor_augmentations: 1  # > 1: test-time augmentation of the actor (ActorPolicy), that many passes
 """
 
 from __future__ import annotations
@@ -40,8 +41,11 @@ class RacerBackendConfig:
     device: str = "auto"
     camera_width_px: int = 848  # what the server accepts (the D455's depth mode)
     camera_height_px: int = 480
+    actor_augmentations: int = 1  # ActorPolicy's test-time augmentation: 1 = the plain answer only
 
     def __post_init__(self):
+        if self.actor_augmentations < 1:
+            raise ConfigError(f"actor_augmentations must be >= 1 (1 = none), got {self.actor_augmentations}")
         if self.kind != BACKEND_KIND:
             raise ConfigError(f"RacerBackendConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
         if not self.actor:
@@ -69,7 +73,7 @@ class RacerBackend(PolicyBackend):
 
         root = Path(checkpoint_dir)
         device = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
-        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device)
+        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device, augmentations=config.actor_augmentations)
         supervisor = None
         if config.supervisor:
             supervisor = Supervisor.from_pretrained(root / config.supervisor)

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.data import ActorSample, sample_from_observation
+from racer_real.actor.data import ActorSample, sample_from_observation, stage_two_sample
+from racer_real.contracts import Observation, Waypoint
 from racer_real.dataset.schema import Episode
 from racer_real.dataset.store import EpisodeStore
 from racer_real.errors import DatasetError
@@ -68,16 +69,34 @@ def instruction_for(step, goal: str, field: str) -> str:
     return text
 
 
-def actor_samples(episodes, config: ActorConfig, recipe: Recipe) -> list[ActorSample]:
-    samples = []
-    for episode in episodes:
-        for step in episode.steps:
-            if step.action is None or step.transition_type.value not in recipe.transitions:
-                continue
-            samples.append(sample_from_observation(step.observation, episode.goal,
-                                                   instruction_for(step, episode.goal, recipe.instruction_field),
-                                                   step.action, config.bounds, config.voxel_m))
-    return samples
+@dataclasses.dataclass(frozen=True)
+class ImitatedStep:
+    """One step the actor learns from: what it saw, its language, and the waypoint taken."""
+
+    observation: Observation
+    goal: str
+    instruction: str
+    action: Waypoint
+
+
+def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
+    """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction."""
+    return [ImitatedStep(step.observation, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field),
+                         step.action)
+            for episode in episodes for step in episode.steps
+            if step.action is not None and step.transition_type.value in recipe.transitions]
+
+
+def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
+    return [sample_from_observation(s.observation, s.goal, s.instruction, s.action, config.bounds, config.voxel_m)
+            for s in steps]
+
+
+def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
+    """Stage-two samples of a two-stage `config`: crops around the labelled position."""
+    crops = (stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position, config.bounds,
+                              config.stage_two, training=True) for s in steps)
+    return [c for c in crops if c is not None]
 
 
 def supervisor_samples(episodes, recipe: Recipe):

@@ -23,18 +23,21 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from racer_real.actor.checkpoint import load_checkpoint, load_train_state, save_checkpoint
+from racer_real.actor.checkpoint import STAGE_TWO_DIR, load_checkpoint, load_train_state, save_checkpoint
 from racer_real.actor.config import ActorConfig
+from racer_real.actor.data import ActorSample
+from racer_real.actor.policy import ActorPolicy
 from racer_real.actor.language import build_language_encoder
 from racer_real.actor.optim import build_optimizer, warmup_cosine
 from racer_real.actor.train import train_actor
 from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
-from racer_real.training.data import Split, actor_samples, load_split, supervisor_samples
+from racer_real.training.data import (ImitatedStep, Split, actor_samples, imitated_steps, load_split,
+                                     stage_two_samples, supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
-from racer_real.training.validate import validate_actor, validate_supervisor
+from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
 
 logger = logging.getLogger(__name__)
 VALIDATION_FILE = "validation.json"
@@ -49,6 +52,24 @@ class TrainingReport:
     actor_total_steps: int
     finished: bool  # False when stopped early by `stop_after` or one --part is still missing; run again
     card: dict  # the model card (also in out_dir/model_card.json)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ActorData:
+    """The actor's training and validation samples, and the steps they came from (stage two crops
+    its own samples from those, and the whole actor is validated on them)."""
+
+    train_steps: list[ImitatedStep]
+    val_steps: list[ImitatedStep]
+    train: list[ActorSample]
+    val: list[ActorSample]
+
+    @classmethod
+    def build(cls, split: Split, config: ActorConfig, recipe: Recipe) -> "ActorData":
+        train_steps = imitated_steps(split.train, recipe)
+        val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
+        return cls(train_steps=train_steps, val_steps=val_steps, train=actor_samples(train_steps, config),
+                   val=actor_samples(val_steps, config))
 
 
 def spread(items: list, n: int) -> list:
@@ -112,20 +133,19 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
     with torch_threads(recipe.torch_threads):
         t0 = time.perf_counter()
         split = load_split(store, recipe)
-        train, val = (actor_samples(split.train, actor_config, recipe),
-                      spread(actor_samples(split.validation, actor_config, recipe), recipe.validation_samples))
-        if not train:
+        data = ActorData.build(split, actor_config, recipe)
+        if not data.train:
             raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
-        actor_config = _with_epochs(actor_config, recipe, len(train))
+        actor_config = _with_epochs(actor_config, recipe, len(data.train))
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
         metrics, wall, sup_counts = {}, {"data": data_s}, None
         if part != "supervisor":
-            actor = _train_actor(recipe, actor_config, train, val, out, sim, stop_after, progress)
+            actor = _train_actor(recipe, actor_config, data, out, sim, stop_after, progress)
             if actor["step"] > actor["start"]:  # re-run when finished, it trained nothing: keep the card's numbers
                 metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
         if supervisor_config is not None and _rank() == 0 and (
-                part == "supervisor" or (part == "both" and actor["step"] >= actor_config.train.steps)):
+                part == "supervisor" or (part == "both" and actor["step"] >= actor_config.total_steps)):
             sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
             metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
             sup_counts = sup["counts"]
@@ -138,27 +158,27 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         wall = {**previous.get("wall_time_s", {}), **wall}
         if sup_counts is None:
             sup_counts = {k: v for k, v in previous.get("data", {}).items() if k.startswith("supervisor_")}
-        actor_done = actor["step"] >= actor_config.train.steps
+        actor_done = actor["step"] >= actor_config.total_steps
         finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
-                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(train),
-                         "actor_validation_samples": len(val), **sup_counts},
+                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(data.train),
+                         "actor_validation_samples": len(data.val), **sup_counts},
                 "actor_config": to_plain(actor_config),
                 "supervisor_config": to_plain(supervisor_config) if supervisor_config else None,
                 "metrics": metrics, "wall_time_s": wall, "finished": finished,
-                "actor_steps": {"start": actor["start"], "stop": actor["step"], "total": actor_config.train.steps}}
+                "actor_steps": {"start": actor["start"], "stop": actor["step"], "total": actor_config.total_steps}}
         if _rank() == 0:
             if finished:
                 out.write_backend()
             out.write_card(card)
     return TrainingReport(out_dir=out.root, mode=mode, actor_start_step=actor["start"], actor_step=actor["step"],
-                          actor_total_steps=actor_config.train.steps, finished=finished, card=card)
+                          actor_total_steps=actor_config.total_steps, finished=finished, card=card)
 
 
 def _actor_on_disk(out: RacerCheckpoint) -> dict:
-    """The actor's progress in `out` without training it (--part supervisor)."""
-    state = load_train_state(out.actor_dir)
-    step = 0 if state is None else int(state["step"])
+    """The actor's progress in `out` (both stages) without training it (--part supervisor)."""
+    states = (load_train_state(out.actor_dir), load_train_state(out.actor_dir / STAGE_TWO_DIR))
+    step = sum(int(state["step"]) for state in states if state is not None)
     return {"start": step, "step": step, "wall_s": 0.0, "metrics": {}}
 
 
@@ -166,49 +186,75 @@ def _with_epochs(config: ActorConfig, recipe: Recipe, n_samples: int) -> ActorCo
     if recipe.actor_epochs <= 0:
         return config
     world = int(os.environ.get("WORLD_SIZE", "1"))
-    steps = max(1, math.ceil(recipe.actor_epochs * n_samples / (config.train.batch_size * world)))
-    train = dataclasses.replace(config.train, steps=steps, warmup_steps=min(config.train.warmup_steps, steps // 4))
-    return dataclasses.replace(config, train=train)
+
+    def epochs(stage: ActorConfig) -> ActorConfig:  # both stages see every step's sample that often
+        steps = max(1, math.ceil(recipe.actor_epochs * n_samples / (stage.train.batch_size * world)))
+        train = dataclasses.replace(stage.train, steps=steps, warmup_steps=min(stage.train.warmup_steps, steps // 4))
+        return dataclasses.replace(stage, train=train)
+
+    two = epochs(config.stage_two) if config.stage_two is not None else None
+    return dataclasses.replace(epochs(config), stage_two=two)
 
 
-def _seed_from_sim(sim: RacerCheckpoint, config: ActorConfig, actor_dir: Path) -> None:
-    """Step 0 of the fine-tuning run: the sim weights, a fresh optimizer and schedule for `config`."""
-    _, model, sim_step = load_checkpoint(sim.actor_dir)
+def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
+    """Step 0 of a fine-tuning run's stage: the sim weights, a fresh optimizer and schedule for `config`."""
+    _, model, sim_step = load_checkpoint(sim_dir)
     t = config.train
     torch.manual_seed(t.seed)
     optimizer = build_optimizer(t.optimizer, model.parameters(), t.lr, t.weight_decay)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, warmup_cosine(t.warmup_steps, t.steps, t.min_lr_ratio))
     save_checkpoint(actor_dir, model, config, 0, {"optimizer": optimizer.state_dict(),
                                                   "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state()})
-    logger.info("seeded %s with the sim actor of %s (step %d)", actor_dir, sim.root, sim_step)
+    logger.info("seeded %s with the sim actor of %s (step %d)", actor_dir, sim_dir, sim_step)
 
 
-def _train_actor(recipe: Recipe, config: ActorConfig, train, val, out: RacerCheckpoint, sim, stop_after, progress):
-    state = load_train_state(out.actor_dir)
-    if state is None and sim is not None and _rank() == 0:
-        _seed_from_sim(sim, config, out.actor_dir)
+def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: RacerCheckpoint, sim, stop_after,
+                 progress):
+    """Stage one, then a two-stage actor's stage two, on one step count (stage two's follow stage one's)."""
+    stages = [(config, out.actor_dir)]
+    if config.stage_two is not None:
+        stages.append((config.stage_two, out.actor_dir / STAGE_TWO_DIR))
+    states = [load_train_state(directory) for _, directory in stages]
+    if sim is not None and _rank() == 0:
+        sources = (sim.actor_dir, sim.actor_dir / STAGE_TWO_DIR)
+        for (stage_config, directory), state, source in zip(stages, states, sources):
+            if state is None and (source / "config.yaml").is_file():
+                _seed_from_sim(source, stage_config, directory)
     if int(os.environ.get("WORLD_SIZE", "1")) > 1 and torch.distributed.is_initialized():
         torch.distributed.barrier()
-    start = 0 if state is None else int(state["step"])
-    total = config.train.steps
+    done = [0 if state is None else int(state["step"]) for state in states]
+    start = sum(done)
+    total = config.total_steps
     end = total if stop_after is None else min(stop_after, total)
     history_path = out.actor_dir / VALIDATION_FILE
     history = json.loads(history_path.read_text()) if history_path.is_file() and start > 0 else []
     encoder = build_language_encoder(config.language_encoder, config.language_model_path, config.max_language_tokens)
-    t0, losses, step = time.perf_counter(), [], start
-    stops = sorted({b for b in range(recipe.validate_every, end, recipe.validate_every) if b > start}
-                   | ({end} if end > start else set()))
-    for stop in stops:
-        result = train_actor(config, train, out.actor_dir, language_encoder=encoder, resume=True, stop_after=stop,
-                             progress=progress)
-        losses.extend(result.losses)
-        step = result.step
-        if val and _rank() == 0:
-            metrics = validate_actor(result.model, config, encoder, val, next(result.model.parameters()).device)
-            history.append({"step": step, **metrics})
-            atomic_write_text(history_path, json.dumps(history, indent=1))
-            logger.info("actor step %d: validation loss %.3f, translation error %.1f mm", step, metrics["loss"],
-                        1e3 * metrics["translation_error_m"])
+    t0, losses, step, offset = time.perf_counter(), [], start, 0
+    for index, (stage_config, directory) in enumerate(stages):
+        stage_end = min(stage_config.train.steps, end - offset)
+        stops = sorted({b - offset for b in range(recipe.validate_every, end, recipe.validate_every)
+                        if done[index] < b - offset < stage_end} | ({stage_end} if stage_end > done[index] else set()))
+        samples = data.train if index == 0 else None
+        for stop in stops:
+            if samples is None:  # built only when stage two trains: a cloud per step at its finer voxel
+                samples = stage_two_samples(data.train_steps, config)
+            result = train_actor(stage_config, samples, directory, language_encoder=encoder, resume=True,
+                                 stop_after=stop, progress=progress)
+            losses.extend(result.losses)
+            step = offset + result.step
+            if data.val and _rank() == 0:
+                device = next(result.model.parameters()).device
+                if index == 0:
+                    metrics = validate_actor(result.model, config, encoder, data.val, device)
+                else:  # the whole actor, as served: stage one's answer refined by this stage two
+                    policy = ActorPolicy(config, load_checkpoint(out.actor_dir, device)[1], encoder, device,
+                                         stage_two=result.model)
+                    metrics = validate_policy(policy, data.val_steps)
+                history.append({"step": step, "stage": index + 1, **metrics})
+                atomic_write_text(history_path, json.dumps(history, indent=1))
+                logger.info("actor step %d (stage %d): translation error %.1f mm", step, index + 1,
+                            1e3 * metrics["translation_error_m"])
+        offset += stage_config.train.steps
     wall = time.perf_counter() - t0
     done = step - start
     metrics = {"final_train_loss": sum(losses[-20:]) / len(losses[-20:]) if losses else float("nan"),

@@ -40,7 +40,7 @@ class Recipe:
     tasks: tuple[str, ...] = ()  # episodes of these tasks only; () = every task in the store
     instruction_field: str = "rich"  # one of INSTRUCTION_FIELDS (the supervisor learns this variant too)
     transitions: tuple[str, ...] = TRAINABLE_TRANSITIONS  # what the actor imitates (RVT: expert only)
-    actor_epochs: float = 0.0  # > 0: actor steps = ceil(epochs * samples / global batch), replacing train.steps
+    actor_epochs: float = 0.0  # > 0: actor steps = ceil(epochs * samples / global batch), replacing train.steps (each stage's)
     validation_fraction: float = 0.1  # share of episodes held out (at least one when > 0)
     validate_every: int = 100  # actor steps between validations (each is also a resumable checkpoint)
     validation_samples: int = 48  # actor validation samples scored each time (the first N held out)

@@ -36,10 +36,31 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
             rot_deg.append(rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(s.target.quat_xyzw)))
             grip.append(w.gripper_open == s.target.gripper_open)
     model.train(was_training)
-    n = len(samples)
-    return {"loss": sum(losses) / n, "translation_error_m": float(np.mean(trans_m)),
+    return {"loss": sum(losses) / len(samples), **_waypoint_metrics(trans_m, rot_deg, grip)}
+
+
+@torch.no_grad()
+def validate_policy(policy, steps) -> dict:
+    """A whole actor (both stages of a two-stage one) on held-out `ImitatedStep`s: the waypoint
+    errors of `validate_actor`, from observations as the server would see them (no loss: the
+    stages' outputs live in different frames)."""
+    trans_m, rot_deg, grip = [], [], []
+    for i in range(0, len(steps), _BATCH):
+        chunk = steps[i:i + _BATCH]
+        predicted = policy.predict_batch([s.observation for s in chunk], [s.goal for s in chunk],
+                                         [s.instruction for s in chunk])
+        for s, w in zip(chunk, predicted):
+            trans_m.append(float(np.linalg.norm(np.asarray(w.position) - np.asarray(s.action.position))))
+            rot_deg.append(rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(s.action.quat_xyzw)))
+            grip.append(w.gripper_open == s.action.gripper_open)
+    return _waypoint_metrics(trans_m, rot_deg, grip)
+
+
+def _waypoint_metrics(trans_m, rot_deg, grip) -> dict:
+    return {"translation_error_m": float(np.mean(trans_m)),
             "translation_within_2cm": float(np.mean(np.asarray(trans_m) < 0.02)),
-            "rotation_error_deg": float(np.mean(rot_deg)), "gripper_accuracy": float(np.mean(grip)), "samples": n}
+            "rotation_error_deg": float(np.mean(rot_deg)), "gripper_accuracy": float(np.mean(grip)),
+            "samples": len(trans_m)}
 
 
 def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:

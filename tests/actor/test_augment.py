@@ -44,3 +44,16 @@ def test_quaternion_matrix_round_trip():
     q = torch.where(q[:, 3:] < 0, -q, q)
     assert torch.allclose(matrix_to_quat(quat_to_matrix(q)), q, atol=1e-9)
     assert np.allclose(quat_to_matrix(q).numpy(), Rotation.from_quat(q.numpy()).as_matrix())
+
+
+def test_unmove_points_inverts_move_points():
+    from racer_real.actor.augment import draw_se3, move_points, unmove_points
+    from racer_real.actor.render import Cube
+    from racer_real.contracts import SceneBounds
+
+    cube = Cube(SceneBounds())
+    points = torch.rand(3, 50, 3) * 0.5 + 0.2
+    R, shift = draw_se3(points[:, 0], cube, 0.125, 45.0, torch.Generator().manual_seed(0))
+    moved = move_points(points, R, shift, cube)
+    assert not torch.allclose(moved, points, atol=1e-3)
+    assert torch.allclose(unmove_points(moved, R, shift, cube), points, atol=1e-5)

@@ -33,3 +33,22 @@ def test_bad_configs_name_what_is_wrong(tmp_path):
     bad.write_text("image_size_px: 60\npatch_size_px: 8\n")
     with pytest.raises(ConfigError, match="multiple"):
         load_actor_config(bad)
+
+
+def test_stage_two_loads_from_yaml_and_says_what_is_wrong(tmp_path):
+    path = tmp_path / "two.yaml"
+    path.write_text("stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
+                    "  train: {steps: 30}\ntrain: {steps: 50}\n")
+    config = load_actor_config(path)
+    assert config.stage_two.bounds.size.tolist() == pytest.approx([0.2] * 3)
+    assert config.total_steps == 80 and actor_preset("tiny").total_steps == actor_preset("tiny").train.steps
+    path.write_text("stage_two:\n  image_sise_px: 64\n")  # the nested key is named, not swallowed
+    with pytest.raises(ConfigError, match="stage_two.*image_sise_px"):
+        load_actor_config(path)
+    path.write_text("stage_two:\n  bounds_lower: [0.1, -0.1, -0.1]\n  bounds_upper: [0.3, 0.1, 0.1]\n")
+    with pytest.raises(ConfigError, match="contain the origin"):
+        load_actor_config(path)
+    path.write_text("stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
+                    "  stage_two: {bounds_lower: [-0.1, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1]}\n")
+    with pytest.raises(ConfigError, match="two stages at most"):
+        load_actor_config(path)

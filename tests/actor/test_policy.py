@@ -1,14 +1,18 @@
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 
 from actor_synth import CUBE_M, synthetic_observation
 from racer_real.actor import ActorPolicy, format_language
-from racer_real.actor.data import collate, sample_from_observation, samples_from_episodes
+from racer_real.actor.data import collate, sample_from_observation, samples_from_episodes, stage_two_sample
+from racer_real.actor.decode import decode_waypoints
+from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.contracts import Policy, Waypoint
 from racer_real.dataset.schema import Episode, EpisodeInfo, Instructions, Step, TransitionType
-from racer_real.errors import DatasetError
+from racer_real.errors import ConfigError, DatasetError
 
 
 @pytest.fixture
@@ -61,3 +65,84 @@ def test_samples_from_episode_steps(ci_config):
     bare = Episode(info=episode.info, steps=[Step.from_observation(obs, target)])
     with pytest.raises(DatasetError, match="annotate"):
         samples_from_episodes([bare], ci_config.bounds, voxel_m=0.01)
+
+
+def _two_stage(config, half_m=0.1):
+    stage_two = dataclasses.replace(config, name="ci_stage_two", bounds_lower=(-half_m,) * 3,
+                                    bounds_upper=(half_m,) * 3, voxel_m=0.005)
+    return dataclasses.replace(config, stage_two=stage_two)
+
+
+def test_stage_two_sample_is_the_cloud_around_the_centre_moved_to_the_origin(ci_config):
+    config = _two_stage(ci_config)
+    obs = synthetic_observation((0.6, 0.1), (0.4, -0.2))
+    target = Waypoint(position=[0.62, 0.1, CUBE_M], quat_xyzw=[1, 0, 0, 0], gripper_open=False, ignore_collision=False)
+    centre = np.array([0.6, 0.1, CUBE_M / 2])
+    crop = stage_two_sample(obs, "g", "i", target, centre, config.bounds, config.stage_two, training=False)
+    assert np.all(np.abs(crop.points) <= 0.1 + 1e-6)  # inference: exactly the stage's bounds
+    red = crop.points[(crop.colors[:, 0] > 0.8) & (crop.colors[:, 1] < 0.2)]
+    assert np.allclose(red.mean(0)[:2], [0.0, 0.0], atol=0.01)  # the red cube sat at the centre
+    assert not np.any((crop.colors[:, 2] > 0.8) & (crop.colors[:, 0] < 0.2))  # the blue one is 25 cm away
+    assert np.allclose(crop.target.position, [0.02, 0.0, CUBE_M / 2])
+    assert np.allclose(crop.X_BaseEE[:3, 3], np.asarray(obs.X_BaseEE)[:3, 3] - centre)
+    # Training keeps every point the augmentation can move into the bounds: a wider crop.
+    wide = stage_two_sample(obs, "g", "i", target, centre, config.bounds, config.stage_two, training=True)
+    assert len(wide.points) > len(crop.points)
+    assert np.abs(wide.points[:, :2]).max() > 0.1 * np.sqrt(2)
+    # Nothing of the scene around the centre: no sample (the first stage's answer stands).
+    assert stage_two_sample(obs, "g", "i", target, [0.5, 0.0, 0.6], config.bounds, config.stage_two,
+                            training=False) is None
+
+
+def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, minilm):
+    config = _two_stage(ci_config)
+    torch.manual_seed(0)
+    first = MultiViewTransformer(config, minilm.dim)
+    second = MultiViewTransformer(config.stage_two, minilm.dim)
+    obs = synthetic_observation((0.6, 0.1), (0.4, -0.2))
+    coarse = ActorPolicy(dataclasses.replace(config, stage_two=None), first, minilm).predict(obs, "g", "i")
+    refined = ActorPolicy(config, first, minilm, stage_two=second).predict(obs, "g", "i")
+
+    crop = stage_two_sample(obs, "g", "i", coarse, coarse.position, config.bounds, config.stage_two, training=False)
+    inputs = ActorInputs(config.stage_two, minilm)
+    with torch.no_grad():
+        out = second(**inputs.model_inputs(collate([crop], config.stage_two.max_points, with_targets=False)))
+    expected = decode_waypoints(out, inputs.view_matrices, inputs.cube, config.rotation_bins)[0]
+    centre = np.clip(coarse.position, config.bounds.lower, config.bounds.upper)
+    assert np.allclose(refined.position, expected.position + centre, atol=1e-5)
+    assert np.allclose(refined.quat_xyzw, expected.quat_xyzw)
+    assert (refined.gripper_open, refined.ignore_collision) == (coarse.gripper_open, coarse.ignore_collision)
+    with pytest.raises(ConfigError, match="stage-two model"):
+        ActorPolicy(config, first, minilm)
+
+
+def test_mean_rotation_turns_half_turned_answers_back_before_averaging():
+    from scipy.spatial.transform import Rotation
+
+    from racer_real.actor.policy import mean_rotation
+
+    reference = Rotation.from_euler("xyz", [180, 0, 30], degrees=True)
+    near = [reference * Rotation.from_euler("z", d, degrees=True) for d in (-4, 4, -2, 2)]
+    half_turned = [r * Rotation.from_euler("z", 180, degrees=True) if i < 3 else r for i, r in enumerate(near)]
+    others = np.stack([r.as_quat() for r in half_turned])
+    assert (mean_rotation(reference.as_quat(), others).inv() * reference).magnitude() < np.radians(0.5)
+    naive = Rotation.from_quat(np.concatenate([reference.as_quat()[None], others])).mean()
+    assert (naive.inv() * reference).magnitude() > np.radians(90)  # the plain mean: the other grasp, mostly
+
+
+def test_test_time_augmentation_is_per_request_and_deterministic(ci_config, minilm):
+    torch.manual_seed(0)
+    model = MultiViewTransformer(ci_config, minilm.dim)
+    plain = ActorPolicy(ci_config, model, minilm)
+    tta = ActorPolicy(ci_config, model, minilm, augmentations=5)
+    a, b = synthetic_observation((0.6, 0.1), (0.4, -0.2)), synthetic_observation((0.35, 0.25), (0.7, -0.1))
+    one = tta.predict(a, "touch the red cube", "move above the red cube")
+    assert np.array_equal(one.position, tta.predict(a, "touch the red cube", "move above the red cube").position)
+    both = tta.predict_batch([a, b], ["touch the red cube", "g"], ["move above the red cube", "i"])
+    assert np.allclose(both[0].position, one.position, atol=1e-3)  # another robot's request changes nothing
+    base = plain.predict(a, "touch the red cube", "move above the red cube")
+    assert not np.allclose(one.position, base.position, atol=1e-4)  # the copies did count
+    assert (one.gripper_open, one.ignore_collision) == (base.gripper_open, base.ignore_collision)
+    assert ci_config.bounds.contains(one.position, margin_m=0.25)
+    with pytest.raises(ConfigError, match="augmentations"):
+        ActorPolicy(ci_config, model, minilm, augmentations=0)

@@ -9,7 +9,7 @@ from training_support import TRAINING_DIR, write_recipe
 
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour")
-ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour")
+ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour")
 CONTINUE = ("supervisor_continue",)  # more epochs of a trained tiny supervisor, in full  # no supervisor, the annotated instructions as given
 
 
@@ -26,6 +26,8 @@ def test_shipped_recipe_builds_its_configs(name):
         return
     if name in ACTOR_ONLY:
         assert not recipe.has_supervisor and recipe.instruction_field == "rich"
+        if actor.stage_two is not None:  # finer than stage one, and its crop fits in the scene
+            assert actor.stage_two.voxel_m < actor.voxel_m and actor.stage_two.bounds.size.max() < actor.bounds.size.min()
         return
     if not recipe.has_supervisor:
         assert recipe.instruction_field == "none" and recipe.transitions == ("expert",)

@@ -2,10 +2,18 @@
 
 import json
 
+import numpy as np
+import pytest
 from safetensors.torch import load_file
 
+from racer_real.actor import ActorPolicy
+from racer_real.errors import ConfigError
+from racer_real.serving import load_backend
+from racer_real.serving.protocol import StepRequest
 from racer_real.training import load_recipe, pretrain
+from racer_real.training.data import imitated_steps, load_split
 
+from ci_sizes import ci_actor
 from training_support import write_recipe
 
 
@@ -65,3 +73,38 @@ def test_parts_at_once_the_last_to_finish_sees_the_other_and_makes_it_servable(s
     card = json.loads((out / "model_card.json").read_text())
     assert card["metrics"]["actor"]["validation_history"] and "assessment_accuracy" in card["metrics"]["supervisor"]
     assert {"actor", "supervisor"} <= set(card["wall_time_s"])
+
+
+def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(store, tmp_path):
+    stage_two = {**ci_actor(steps=4), "name": "ci_stage_two", "voxel_m": 0.005,
+                 "bounds_lower": [-0.1, -0.1, -0.1], "bounds_upper": [0.1, 0.1, 0.1]}
+    recipe = load_recipe(write_recipe(tmp_path / "r", "two_stage", supervisor_config="",
+                                      actor_overrides={**ci_actor(steps=6), "stage_two": stage_two}))
+    out = tmp_path / "two"
+    first = pretrain(recipe, store, out, stop_after=8, progress=False)  # stage one's 6, stage two's first 2
+    assert (first.actor_step, first.actor_total_steps, first.finished) == (8, 10, False)
+    assert not (out / "backend.yaml").exists()
+    second = pretrain(recipe, store, out, progress=False)
+    assert (second.actor_start_step, second.actor_step, second.finished) == (8, 10, True)
+    history = json.loads((out / "actor" / "validation.json").read_text())
+    assert [(h["step"], h["stage"]) for h in history] == [(3, 1), (6, 1), (8, 2), (9, 2), (10, 2)]
+    assert "loss" in history[0] and "loss" not in history[-1]  # stage two scores the whole actor
+    assert second.card["metrics"]["actor"]["val_stage"] == 2
+
+    policy = ActorPolicy.from_checkpoint(out / "actor")
+    assert policy.stage_two is not None and policy.config.stage_two.name == "ci_stage_two"
+    step = imitated_steps(load_split(store, recipe).validation, recipe)[0]
+    assert recipe.actor().bounds.contains(policy.predict(step.observation, step.goal, step.instruction).position,
+                                          margin_m=0.3)
+
+    # Served with test-time augmentation (backend.yaml), both stages still answer; a bad count is refused.
+    backend_yaml = out / "backend.yaml"
+    backend_yaml.write_text(backend_yaml.read_text() + "actor_augmentations: 3\n")
+    backend = load_backend(out)
+    assert backend.actor.augmentations == 3 and backend.actor.stage_two is not None
+    reply = backend.step(StepRequest(request_id="r", session="s", deadline_s=1e12, goal=step.goal, prev_instruction="",
+                                     operator_instruction=step.instruction, observation=step.observation))
+    assert reply.waypoint is not None and np.all(np.isfinite(reply.waypoint.position))
+    backend_yaml.write_text(backend_yaml.read_text().replace("actor_augmentations: 3", "actor_augmentations: 0"))
+    with pytest.raises(ConfigError, match="actor_augmentations"):
+        load_backend(out)
