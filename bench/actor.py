@@ -5,8 +5,8 @@
 One observation comes from the Drake twin (848x480 RGB-D, pick_and_place_fruit) unless --no-station.
 Rows: the end-to-end `ActorPolicy.predict` for the tiny config (untrained weights: latency does not
 depend on them), its parts (perception, render + proprio, language from the cache, network, decode),
-batched prediction for 4 robots, the two-stage (coarse-to-fine) tiny actor end to end, and one
-forward pass of the paper-size config as the peer.
+batched prediction for 4 robots, test-time augmentation (8 passes), the two-stage (coarse-to-fine)
+tiny actor end to end, and one forward pass of the paper-size config as the peer.
 """
 
 from __future__ import annotations
@@ -81,6 +81,9 @@ def main(argv=None) -> int:
                                                                               policy.inputs.cube, 72), args.repeats)))
         med, p90 = _time(lambda: policy.predict_batch([obs] * 4, [goal] * 4, [instruction] * 4), max(3, args.repeats // 3))
         rows.append(("tiny: predict_batch(4 observations), per observation", med / 4, p90 / 4))
+        augmented = ActorPolicy(tiny, policy.model, encoder, augmentations=8)
+        rows.append(("tiny + test-time augmentation (8 passes in one batch)",
+                     *_time(lambda: augmented.predict(obs, goal, instruction), args.repeats)))
         two = load_recipe(TWO_STAGE_RECIPE).actor()
         two_stage = ActorPolicy(two, MultiViewTransformer(two, encoder.dim), encoder,
                                 stage_two=MultiViewTransformer(two.stage_two, encoder.dim))
