@@ -86,6 +86,14 @@ def unmove_points(points: torch.Tensor, R: torch.Tensor, shift: torch.Tensor, cu
     return (torch.einsum("bji,bnj->bni", R.to(points), flat) + center).reshape(points.shape)
 
 
+def move_poses(X: torch.Tensor, R: torch.Tensor, shift: torch.Tensor, cube: Cube) -> torch.Tensor:
+    """(B, 4, 4) base-frame poses under the same motion as `move_points` (a new tensor)."""
+    moved = X.clone()
+    moved[:, :3, :3] = R.to(X) @ X[:, :3, :3]
+    moved[:, :3, 3] = move_points(X[:, :3, 3], R, shift, cube)
+    return moved
+
+
 def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: torch.Tensor,
                 target_quat: torch.Tensor, cube: Cube, xyz_fraction: float, yaw_deg: float,
                 generator: torch.Generator, tries: int = 10):
@@ -94,9 +102,6 @@ def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: t
     Returns new tensors (inputs are not modified): points, X_BaseEE, target_position, target_quat.
     """
     R, shift = draw_se3(target_position, cube, xyz_fraction, yaw_deg, generator, tries)
-    R = R.to(points)
-    X = X_BaseEE.clone()
-    X[:, :3, :3] = R @ X_BaseEE[:, :3, :3]
-    X[:, :3, 3] = move_points(X_BaseEE[:, :3, 3], R, shift, cube)
-    quat = matrix_to_quat(R @ quat_to_matrix(target_quat))
-    return move_points(points, R, shift, cube), X, move_points(target_position, R, shift, cube), quat
+    quat = matrix_to_quat(R.to(points) @ quat_to_matrix(target_quat))
+    return (move_points(points, R, shift, cube), move_poses(X_BaseEE, R, shift, cube),
+            move_points(target_position, R, shift, cube), quat)

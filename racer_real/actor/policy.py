@@ -7,12 +7,10 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-
 import torch
-
 from scipy.spatial.transform import Rotation
 
-from racer_real.actor.augment import draw_se3, move_points, unmove_points
+from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_points
 from racer_real.actor.checkpoint import STAGE_TWO_DIR, load_checkpoint
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
@@ -122,12 +120,10 @@ class ActorPolicy:
                           c.train.augment_yaw_deg, torch.Generator().manual_seed(_request_seed(X, text)))
                  for w, X, text in zip(plain, batch.X_BaseEE, batch.texts)]  # per request: batching changes nothing
         R, shift = torch.cat([r for r, _ in draws]), torch.cat([t for _, t in draws])
-        X = each(batch.X_BaseEE).clone()
-        X[:, :3, :3] = R @ X[:, :3, :3]
-        X[:, :3, 3] = move_points(X[:, :3, 3], R, shift, cube)
         copies = ActorBatch(points=move_points(each(batch.points), R, shift, cube), colors=each(batch.colors),
                             valid=each(batch.valid), gripper_open=each(batch.gripper_open),
-                            gripper_width_m=each(batch.gripper_width_m), X_BaseEE=X,
+                            gripper_width_m=each(batch.gripper_width_m),
+                            X_BaseEE=move_poses(each(batch.X_BaseEE), R, shift, cube),
                             texts=[t for t in batch.texts for _ in range(K)])
         outputs = self.model(**self.inputs.model_inputs(copies, self.device))
         positions = decode_translation(outputs["heatmap"], self.inputs.view_matrices, cube).cpu()
