@@ -11,7 +11,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_points
-from racer_real.actor.checkpoint import STAGE_TWO_DIR, load_checkpoint
+from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
 from racer_real.actor.decode import bins_to_quat, decode_translation, decode_waypoints
@@ -77,7 +77,7 @@ class ActorPolicy:
             stage_two_config, stage_two, _ = load_checkpoint(Path(directory) / STAGE_TWO_DIR, device)
             if stage_two_config != config.stage_two:
                 raise ConfigError(f"{Path(directory) / STAGE_TWO_DIR} holds another stage two than "
-                                  f"{Path(directory) / 'config.yaml'} names: retrain it")
+                                  f"{Path(directory) / CONFIG} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
         return cls(config, model, language, device, stage_two, augmentations)

@@ -23,12 +23,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from racer_real.actor.checkpoint import STAGE_TWO_DIR, load_checkpoint, load_train_state, save_checkpoint
+from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint, load_train_state, save_checkpoint
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorSample
-from racer_real.actor.policy import ActorPolicy
 from racer_real.actor.language import build_language_encoder
 from racer_real.actor.optim import build_optimizer, warmup_cosine
+from racer_real.actor.policy import ActorPolicy
 from racer_real.actor.train import train_actor
 from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
@@ -218,12 +218,12 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
     if sim is not None and _rank() == 0:
         sources = (sim.actor_dir, sim.actor_dir / STAGE_TWO_DIR)
         for (stage_config, directory), state, source in zip(stages, states, sources):
-            if state is None and (source / "config.yaml").is_file():
+            if state is None and (source / CONFIG).is_file():
                 _seed_from_sim(source, stage_config, directory)
     if int(os.environ.get("WORLD_SIZE", "1")) > 1 and torch.distributed.is_initialized():
         torch.distributed.barrier()
-    done = [0 if state is None else int(state["step"]) for state in states]
-    start = sum(done)
+    stage_steps = [0 if state is None else int(state["step"]) for state in states]
+    start = sum(stage_steps)
     total = config.total_steps
     end = total if stop_after is None else min(stop_after, total)
     history_path = out.actor_dir / VALIDATION_FILE
@@ -233,7 +233,8 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
     for index, (stage_config, directory) in enumerate(stages):
         stage_end = min(stage_config.train.steps, end - offset)
         stops = sorted({b - offset for b in range(recipe.validate_every, end, recipe.validate_every)
-                        if done[index] < b - offset < stage_end} | ({stage_end} if stage_end > done[index] else set()))
+                        if stage_steps[index] < b - offset < stage_end}
+                       | ({stage_end} if stage_end > stage_steps[index] else set()))
         samples = data.train if index == 0 else None
         for stop in stops:
             if samples is None:  # built only when stage two trains: a cloud per step at its finer voxel

@@ -11,6 +11,7 @@ from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder
 from racer_real.actor.losses import actor_loss
+from racer_real.contracts import Waypoint
 from racer_real.dataset.schema import rotation_angle_deg
 
 _BATCH = 8
@@ -23,7 +24,7 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
     inputs = ActorInputs(config, encoder)
     was_training = model.training
     model.eval()
-    losses, trans_m, rot_deg, grip = [], [], [], []
+    losses, predicted = [], []
     gen = torch.Generator().manual_seed(0)  # same subsampling every validation
     for i in range(0, len(samples), _BATCH):
         chunk = samples[i:i + _BATCH]
@@ -31,12 +32,9 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
         outputs = model(**inputs.model_inputs(batch, device))
         loss, _ = actor_loss(outputs, inputs.targets(batch, device))
         losses.append(float(loss) * len(chunk))
-        for s, w in zip(chunk, decode_waypoints(outputs, inputs.view_matrices, inputs.cube, config.rotation_bins)):
-            trans_m.append(float(np.linalg.norm(np.asarray(w.position) - np.asarray(s.target.position))))
-            rot_deg.append(rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(s.target.quat_xyzw)))
-            grip.append(w.gripper_open == s.target.gripper_open)
+        predicted += decode_waypoints(outputs, inputs.view_matrices, inputs.cube, config.rotation_bins)
     model.train(was_training)
-    return {"loss": sum(losses) / len(samples), **_waypoint_metrics(trans_m, rot_deg, grip)}
+    return {"loss": sum(losses) / len(samples), **_waypoint_metrics(predicted, [s.target for s in samples])}
 
 
 @torch.no_grad()
@@ -44,23 +42,22 @@ def validate_policy(policy, steps) -> dict:
     """A whole actor (both stages of a two-stage one) on held-out `ImitatedStep`s: the waypoint
     errors of `validate_actor`, from observations as the server would see them (no loss: the
     stages' outputs live in different frames)."""
-    trans_m, rot_deg, grip = [], [], []
+    predicted = []
     for i in range(0, len(steps), _BATCH):
         chunk = steps[i:i + _BATCH]
-        predicted = policy.predict_batch([s.observation for s in chunk], [s.goal for s in chunk],
-                                         [s.instruction for s in chunk])
-        for s, w in zip(chunk, predicted):
-            trans_m.append(float(np.linalg.norm(np.asarray(w.position) - np.asarray(s.action.position))))
-            rot_deg.append(rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(s.action.quat_xyzw)))
-            grip.append(w.gripper_open == s.action.gripper_open)
-    return _waypoint_metrics(trans_m, rot_deg, grip)
+        predicted += policy.predict_batch([s.observation for s in chunk], [s.goal for s in chunk],
+                                          [s.instruction for s in chunk])
+    return _waypoint_metrics(predicted, [s.action for s in steps])
 
 
-def _waypoint_metrics(trans_m, rot_deg, grip) -> dict:
+def _waypoint_metrics(predicted: list[Waypoint], targets: list[Waypoint]) -> dict:
+    trans_m = [float(np.linalg.norm(np.asarray(w.position) - np.asarray(t.position))) for w, t in zip(predicted, targets)]
+    rot_deg = [rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(t.quat_xyzw)) for w, t in zip(predicted, targets)]
     return {"translation_error_m": float(np.mean(trans_m)),
             "translation_within_2cm": float(np.mean(np.asarray(trans_m) < 0.02)),
-            "rotation_error_deg": float(np.mean(rot_deg)), "gripper_accuracy": float(np.mean(grip)),
-            "samples": len(trans_m)}
+            "rotation_error_deg": float(np.mean(rot_deg)),
+            "gripper_accuracy": float(np.mean([w.gripper_open == t.gripper_open for w, t in zip(predicted, targets)])),
+            "samples": len(predicted)}
 
 
 def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:

@@ -4,7 +4,7 @@ import numpy as np
 import torch
 
 from actor_synth import scene_samples
-from racer_real.actor.augment import matrix_to_quat, quat_to_matrix, se3_augment
+from racer_real.actor.augment import draw_se3, matrix_to_quat, move_points, quat_to_matrix, se3_augment, unmove_points
 from racer_real.actor.data import collate
 from racer_real.actor.render import Cube
 from racer_real.contracts import SceneBounds
@@ -47,10 +47,6 @@ def test_quaternion_matrix_round_trip():
 
 
 def test_unmove_points_inverts_move_points():
-    from racer_real.actor.augment import draw_se3, move_points, unmove_points
-    from racer_real.actor.render import Cube
-    from racer_real.contracts import SceneBounds
-
     cube = Cube(SceneBounds())
     points = torch.rand(3, 50, 3) * 0.5 + 0.2
     R, shift = draw_se3(points[:, 0], cube, 0.125, 45.0, torch.Generator().manual_seed(0))
