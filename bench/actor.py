@@ -78,7 +78,7 @@ def main(argv=None) -> int:
         rows.append(("  network forward", *_time(lambda: policy.model(**inputs), args.repeats)))
         out = policy.model(**inputs)
         rows.append(("  decode to Waypoint", *_time(lambda: decode_waypoints(out, policy.inputs.view_matrices,
-                                                                              policy.inputs.cube, 72), args.repeats)))
+                                                                              policy.inputs.cube), args.repeats)))
         med, p90 = _time(lambda: policy.predict_batch([obs] * 4, [goal] * 4, [instruction] * 4), max(3, args.repeats // 3))
         rows.append(("tiny: predict_batch(4 observations), per observation", med / 4, p90 / 4))
         augmented = ActorPolicy(tiny, policy.model, encoder, augmentations=8)

@@ -4,6 +4,9 @@ Translation: the views are axis-aligned and their pixel grids line up with the c
 (render.py), so the log-probabilities of all views add up into a (S, S, S) score volume exactly,
 without sampling. The best voxel is refined to sub-voxel precision by a parabola through its
 neighbours on each axis (exact for the Gaussian targets the heatmaps are trained on).
+
+Rotation: the best Euler bin per axis, refined the same way by a parabola through its two
+(circular) neighbours' log-probabilities: 5-degree bins, a 6-degree reach tolerance.
 """
 
 from __future__ import annotations
@@ -26,11 +29,30 @@ def quat_to_bins(quat_xyzw: np.ndarray, n_bins: int) -> np.ndarray:
 
 
 def bins_to_quat(bins: np.ndarray, n_bins: int) -> np.ndarray:
-    """(B, 3) bin indices -> (B, 4) quaternions (x, y, z, w) of the bin centres, w >= 0."""
+    """(B, 3) bin indices -> (B, 4) quaternions (x, y, z, w) of the bin centres, w >= 0; fractional
+    indices land between centres."""
     width = 360 / n_bins
     euler = -180 + (np.asarray(bins, dtype=float) + 0.5) * width
     q = Rotation.from_euler(EULER_SEQ, euler, degrees=True).as_quat()
     return np.where(q[:, 3:] < 0, -q, q)
+
+
+def parabola_vertex(left: torch.Tensor, centre: torch.Tensor, right: torch.Tensor) -> torch.Tensor:
+    """Offset in [-0.5, 0.5] of the vertex of the parabola through (-1, left), (0, centre), (1, right);
+    0 where the three scores do not make a peak (flat, or not finite)."""
+    curv = left - 2 * centre + right
+    ok = (curv < 0) & torch.isfinite(curv)
+    return torch.where(ok, (left - right) / (2 * torch.where(ok, curv, -1.0)), 0.0).clamp(-0.5, 0.5)
+
+
+def decode_rotation(rotation_logits: torch.Tensor) -> np.ndarray:
+    """(B, 3, n_bins) Euler-bin logits -> (B, 4) quaternions, sub-bin refined."""
+    logp = torch.log_softmax(rotation_logits.float(), -1)
+    n_bins = logp.shape[-1]
+    best = logp.argmax(-1, keepdim=True)  # (B, 3, 1)
+    left, centre, right = (logp.gather(-1, (best + shift) % n_bins)[..., 0] for shift in (-1, 0, 1))  # bins wrap
+    fractional = best[..., 0].float() + parabola_vertex(left, centre, right)
+    return bins_to_quat(fractional.cpu().numpy(), n_bins)
 
 
 def _view_axes(matrix: torch.Tensor) -> tuple[int, int, int, int]:
@@ -71,23 +93,18 @@ def decode_translation(heatmap_logits: torch.Tensor, view_matrices: torch.Tensor
         lo, hi = idx.clone(), idx.clone()
         lo[:, axis] -= 1
         hi[:, axis] += 1
-        ok = (lo[:, axis] >= 0) & (hi[:, axis] < S)
+        inside = (lo[:, axis] >= 0) & (hi[:, axis] < S)
         lo, hi = lo.clamp(0, S - 1), hi.clamp(0, S - 1)
-        s0 = vol[b, idx[:, 0], idx[:, 1], idx[:, 2]]
-        sm = vol[b, lo[:, 0], lo[:, 1], lo[:, 2]]
-        sp = vol[b, hi[:, 0], hi[:, 1], hi[:, 2]]
-        curv = sm - 2 * s0 + sp
-        ok = ok & (curv < 0) & torch.isfinite(curv)
-        vertex = torch.where(ok, (sm - sp) / (2 * torch.where(ok, curv, -1.0)), 0.0)
-        offset[:, axis] = vertex.clamp(-0.5, 0.5)
+        vertex = parabola_vertex(vol[b, lo[:, 0], lo[:, 1], lo[:, 2]], vol[b, idx[:, 0], idx[:, 1], idx[:, 2]],
+                                 vol[b, hi[:, 0], hi[:, 1], hi[:, 2]])
+        offset[:, axis] = torch.where(inside, vertex, 0.0)
     q = (idx.float() + 0.5 + offset) * 2 / S - 1
     return cube.to_base(q)
 
 
-def decode_waypoints(outputs: dict[str, torch.Tensor], view_matrices: torch.Tensor, cube: Cube,
-                     n_bins: int) -> list[Waypoint]:
+def decode_waypoints(outputs: dict[str, torch.Tensor], view_matrices: torch.Tensor, cube: Cube) -> list[Waypoint]:
     position = decode_translation(outputs["heatmap"], view_matrices, cube).cpu().numpy()
-    quat = bins_to_quat(outputs["rotation"].argmax(-1).cpu().numpy(), n_bins)
+    quat = decode_rotation(outputs["rotation"])
     grip = outputs["gripper"].argmax(-1).cpu().numpy()
     coll = outputs["collision"].argmax(-1).cpu().numpy()
     return [Waypoint(position=position[i], quat_xyzw=quat[i], gripper_open=bool(grip[i]),

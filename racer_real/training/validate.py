@@ -32,7 +32,7 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
         outputs = model(**inputs.model_inputs(batch, device))
         loss, _ = actor_loss(outputs, inputs.targets(batch, device))
         losses.append(float(loss) * len(chunk))
-        predicted += decode_waypoints(outputs, inputs.view_matrices, inputs.cube, config.rotation_bins)
+        predicted += decode_waypoints(outputs, inputs.view_matrices, inputs.cube)
     model.train(was_training)
     return {"loss": sum(losses) / len(samples), **_waypoint_metrics(predicted, [s.target for s in samples])}
 

@@ -4,7 +4,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from racer_real.actor.config import VIEW_NAMES
-from racer_real.actor.decode import bins_to_quat, decode_translation, decode_waypoints, quat_to_bins
+from racer_real.actor.decode import bins_to_quat, decode_rotation, decode_translation, decode_waypoints, quat_to_bins
 from racer_real.actor.render import Cube, heatmap_targets, view_matrices
 from racer_real.contracts import SceneBounds
 
@@ -34,6 +34,21 @@ def test_euler_bins_round_trip_to_the_bin_centre():
     assert np.abs(diff).max() <= 2.5 + 1e-6  # half a 5-degree bin on each axis
 
 
+def test_rotation_decodes_between_bin_centres():
+    # Log-probabilities of a Gaussian over each axis's bins, peaked between centres, one next to the
+    # +-180 degree seam: the parabola through the best bin and its wrapped neighbours finds the peak.
+    true_deg = np.array([[12.3, -179.2, 177.9], [-46.0, 0.6, 91.1]])
+    centres = -180 + (np.arange(72) + 0.5) * 5.0
+    gap = (centres[None, None] - true_deg[..., None] + 180) % 360 - 180
+    logits = torch.tensor(-0.5 * (gap / 5.0) ** 2, dtype=torch.float32)
+    decoded = Rotation.from_quat(decode_rotation(logits)).as_euler("xyz", degrees=True)
+    expected = Rotation.from_euler("xyz", true_deg, degrees=True).as_euler("xyz", degrees=True)
+    assert np.abs((decoded - expected + 180) % 360 - 180).max() < 0.05
+    one_hot = torch.full((1, 3, 72), -10.0)
+    one_hot[0, :, 36] = 10.0  # symmetric neighbours: the bin centre, 2.5 degrees
+    assert np.allclose(Rotation.from_quat(decode_rotation(one_hot)).as_euler("xyz", degrees=True), 2.5)
+
+
 def test_outputs_decode_to_waypoints():
     cube = Cube(SceneBounds())
     M = view_matrices(("top", "front", "left"))
@@ -42,7 +57,7 @@ def test_outputs_decode_to_waypoints():
     rot = torch.full((1, 3, 72), -10.0)
     rot[0, :, 36] = 10.0  # bin 36 covers [0, 5) degrees on every axis
     wp = decode_waypoints({"heatmap": heat, "rotation": rot, "gripper": torch.tensor([[0.0, 1.0]]),
-                           "collision": torch.tensor([[1.0, 0.0]])}, M, cube, 72)[0]
+                           "collision": torch.tensor([[1.0, 0.0]])}, M, cube)[0]
     assert np.allclose(wp.position, [0.6, -0.1, 0.2], atol=1e-3)
     assert np.degrees(Rotation.from_quat(wp.quat_xyzw).magnitude()) < 4.4
     assert wp.gripper_open and not wp.ignore_collision

@@ -49,7 +49,7 @@ def _paper_forward(config):
     with torch.inference_mode():
         t0 = time.perf_counter()
         out = model(**_inputs(config, batch=1, lang_len=30))
-        wp = decode_waypoints(out, view_matrices(config.views), Cube(config.bounds), config.rotation_bins)[0]
+        wp = decode_waypoints(out, view_matrices(config.views), Cube(config.bounds))[0]
     return model, out, wp, time.perf_counter() - t0
 
 

@@ -107,7 +107,7 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, 
     inputs = ActorInputs(config.stage_two, minilm)
     with torch.no_grad():
         out = second(**inputs.model_inputs(collate([crop], config.stage_two.max_points, with_targets=False)))
-    expected = decode_waypoints(out, inputs.view_matrices, inputs.cube, config.rotation_bins)[0]
+    expected = decode_waypoints(out, inputs.view_matrices, inputs.cube)[0]
     centre = np.clip(coarse.position, config.bounds.lower, config.bounds.upper)
     assert np.allclose(refined.position, expected.position + centre, atol=1e-5)
     assert np.allclose(refined.quat_xyzw, expected.quat_xyzw)
