@@ -7,7 +7,9 @@ import argparse
 import json
 import logging
 import platform
+import signal
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -64,6 +66,7 @@ def run_command(name: str, body: Callable[[argparse.Namespace], dict], parser: a
     started = time.time()
     result: dict = {"command": name, "argv": list(sys.argv[1:] if argv is None else argv)}
     code = EXIT_OK
+    previous_sigterm = _unwind_on_sigterm()
     try:
         result.update(body(args))
         if result.get("ok") is False:
@@ -80,12 +83,28 @@ def run_command(name: str, body: Callable[[argparse.Namespace], dict], parser: a
         traceback.print_exc()
         result.update(ok=False, error=f"{type(e).__name__}: {e}", error_type=type(e).__name__)
         code = EXIT_FAILED
+    finally:
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
     result.setdefault("ok", code == EXIT_OK)
     result["wall_time_s"] = round(time.time() - started, 3)
     result["machine"] = {"platform": platform.platform(), "python": platform.python_version()}
     if getattr(args, "json", None):
         atomic_write_text(args.json, json.dumps(result, indent=2, default=str))
     return code
+
+
+def _interrupted(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _unwind_on_sigterm():
+    """SIGTERM (`kill`, a scheduler's time limit) unwinds like Ctrl-C, so every `finally` runs:
+    worker processes are stopped, partial files removed, the --json written. Returns the previous
+    handler (None off the main thread, where Python cannot set one)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _interrupted)
 
 
 def progress_bar(iterable=None, **kwargs):

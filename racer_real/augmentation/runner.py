@@ -13,6 +13,7 @@ import dataclasses
 import json
 import logging
 import multiprocessing as mp
+import os
 import queue
 import time
 
@@ -72,14 +73,22 @@ def _work_one(settings: RunSettings, stations: dict, episode_id: str, keys: froz
                            on_rollout=lambda r: report(("rollout", r.outcome.value)))
 
 
-def _worker(settings: RunSettings, jobs, results) -> None:
+def _worker(settings: RunSettings, jobs, results, parent_pid: int) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("drake").setLevel(logging.ERROR)
     stations: dict = {}  # task -> DrakeStation, built on first use and kept for the process's life
-    while (job := jobs.get()) is not None:
+
+    def report(message) -> None:
+        # A main process killed outright (SIGKILL) cannot stop us: an orphan that went on would
+        # write episodes its rerun also writes. Checked at every rollout.
+        if os.getppid() != parent_pid:
+            raise SystemExit("augment's main process is gone")
+        results.put(message)
+
+    while os.getppid() == parent_pid and (job := jobs.get()) is not None:
         episode_id, keys = job
         try:
-            results.put(("done", _work_one(settings, stations, episode_id, keys, results.put)))
+            results.put(("done", _work_one(settings, stations, episode_id, keys, report)))
         except Exception as e:  # reported to the main process, which records the source as failed
             results.put(("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"}))
 
@@ -147,7 +156,8 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
             job_q.put((episode_id, frozenset(existing.get(episode_id, ()))))
         for _ in range(workers):
             job_q.put(None)
-        procs = [ctx.Process(target=_worker, args=(settings, job_q, result_q), daemon=True) for _ in range(workers)]
+        procs = [ctx.Process(target=_worker, args=(settings, job_q, result_q, os.getpid()), daemon=True)
+                 for _ in range(workers)]
         for p in procs:
             p.start()
         finished = 0
@@ -161,6 +171,10 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
                     continue
                 handle(kind, payload)
                 finished += kind != "rollout"
+        except BaseException:  # Ctrl-C, SIGTERM or a failure: stop the rollouts now (a rerun redoes the rest)
+            for p in procs:
+                p.terminate()
+            raise
         finally:
             for p in procs:
                 p.join(timeout=10)
