@@ -3,6 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+from scipy.spatial.transform import Rotation
 
 from actor_synth import CUBE_M, synthetic_observation
 from racer_real.actor import ActorPolicy, format_language
@@ -10,6 +11,7 @@ from racer_real.actor.data import collate, sample_from_observation, samples_from
 from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.model import MultiViewTransformer
+from racer_real.actor.policy import mean_rotation
 from racer_real.contracts import Policy, Waypoint
 from racer_real.dataset.schema import Episode, EpisodeInfo, Instructions, Step, TransitionType
 from racer_real.errors import ConfigError, DatasetError
@@ -117,10 +119,6 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, 
 
 
 def test_mean_rotation_turns_half_turned_answers_back_before_averaging():
-    from scipy.spatial.transform import Rotation
-
-    from racer_real.actor.policy import mean_rotation
-
     reference = Rotation.from_euler("xyz", [180, 0, 30], degrees=True)
     near = [reference * Rotation.from_euler("z", d, degrees=True) for d in (-4, 4, -2, 2)]
     half_turned = [r * Rotation.from_euler("z", 180, degrees=True) if i < 3 else r for i, r in enumerate(near)]
