@@ -48,8 +48,10 @@ def test_quaternion_matrix_round_trip():
 
 def test_unmove_points_inverts_move_points():
     cube = Cube(SceneBounds())
-    points = torch.rand(3, 50, 3) * 0.5 + 0.2
+    # Seeded, and near the bounds' centre: every target (each batch's first point) can be moved.
+    centre = (cube.upper + cube.lower) / 2
+    points = centre + (torch.rand(3, 50, 3, generator=torch.Generator().manual_seed(1)) - 0.5) * 0.3
     R, shift = draw_se3(points[:, 0], cube, 0.125, 45.0, torch.Generator().manual_seed(0))
     moved = move_points(points, R, shift, cube)
-    assert not torch.allclose(moved, points, atol=1e-3)
+    assert all(not torch.allclose(m, p, atol=1e-3) for m, p in zip(moved, points))
     assert torch.allclose(unmove_points(moved, R, shift, cube), points, atol=1e-5)
