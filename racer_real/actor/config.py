@@ -69,6 +69,12 @@ class ActorConfig:
     # features pooled by the heatmap) join the patch tokens, and training pools them at the target
     # location instead of the still-diffuse predicted one. Off reproduces RVT's head exactly.
     local_rotation_features: bool = False
+    # Rotation from the object's shape: a window of this many pixels of every rendered view,
+    # centred where the gripper goes (the target in training, jittered by a pixel or two; the
+    # predicted heatmap's peak at inference), runs through a small strided CNN whose flattened
+    # map joins the rotation head. The yaw of a fruit or a shelf is a shape spanning ~10 px that
+    # neither the 3-px stem nor the pooled 8-px patch tokens keep. 0 turns it off (RVT's head).
+    rotation_crop_px: int = 0
     # Language into the per-view layers (FiLM): the masked mean of the language tokens scales and
     # shifts every view's tokens before each per-view block, so the views attend within the
     # object the goal names before the joint layers see the text. Zero-initialised (starts as
@@ -109,6 +115,9 @@ class ActorConfig:
             raise ConfigError(f"rotation_bins must divide 360, got {self.rotation_bins}")
         if min(self.per_view_layers, self.joint_layers) < 0 or self.per_view_layers + self.joint_layers == 0:
             raise ConfigError("per_view_layers and joint_layers must be >= 0 and not both 0")
+        if self.rotation_crop_px < 0 or self.rotation_crop_px % 4 or self.rotation_crop_px > self.image_size_px:
+            raise ConfigError(f"rotation_crop_px must be 0 or a multiple of 4 up to image_size_px "
+                              f"({self.image_size_px}), got {self.rotation_crop_px}")
         if self.point_radius_px < 0 or self.max_points < 1 or self.voxel_m < 0:
             raise ConfigError("point_radius_px and voxel_m must be >= 0, max_points >= 1")
         SceneBounds(lower=self.bounds_lower, upper=self.bounds_upper)  # raises if inverted

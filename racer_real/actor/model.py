@@ -4,7 +4,8 @@ images (B, V, 7, H, W) + proprio (B, 9) + language tokens (B, L, Dl)
   -> stem conv -> patchify -> + proprio + view/patch embeddings
   -> per-view layers (attention inside each view; optionally FiLM-conditioned on the language)
   -> joint layers (all views' patches and the language tokens; padded tokens masked)
-  -> heatmap decoder per view (translation) and a global head (rotation bins, gripper, collision).
+  -> heatmap decoder per view (translation) and a global head (rotation bins, gripper, collision),
+     optionally fed by a small CNN over a window of each view around the target (rotation_crop_px).
 """
 
 from __future__ import annotations
@@ -73,7 +74,14 @@ class MultiViewTransformer(nn.Module):
         self.heatmap = nn.Sequential(nn.Conv2d(2 * C, C, 3, padding=1), nn.GELU(), nn.Conv2d(C, 1, 1))
         # Rotation, gripper, collision from each view's max-pooled and heatmap-weighted tokens (as RVT).
         n_out = 3 * c.rotation_bins + 2 + 2
-        n_in = V * (2 * D + (C if c.local_rotation_features else 0))
+        n_in = V * (2 * D + (C if c.local_rotation_features else 0) + (D if c.rotation_crop_px else 0))
+        if c.rotation_crop_px:
+            side = c.rotation_crop_px // 4  # two stride-2 convolutions
+            self.crop_encoder = nn.Sequential(
+                nn.Conv2d(RENDER_CHANNELS, 32, 3, padding=1), nn.GELU(),
+                nn.Conv2d(32, 64, 3, stride=2, padding=1), nn.GELU(),
+                nn.Conv2d(64, 64, 3, stride=2, padding=1), nn.GELU(),
+                nn.Flatten(), nn.Linear(64 * side * side, D))  # flattened, not pooled: the layout is the yaw
         self.global_head = nn.Sequential(nn.Linear(n_in, D), nn.GELU(), nn.Linear(D, n_out))
         S = c.image_size_px
         grid = torch.linspace(-1, 1, S)
@@ -125,6 +133,9 @@ class MultiViewTransformer(nn.Module):
         parts = [weighted, pooled]
         if c.local_rotation_features:
             parts.append((prob * stem).sum((2, 3)))  # (B*V, C): the pixels under the gripper
+        if c.rotation_crop_px:
+            parts.append(self.crop_encoder(crop_windows(images.flatten(0, 1), self._crop_centres(heat, focus),
+                                                        c.rotation_crop_px)))  # (B*V, D)
         feat = torch.cat(parts, -1).view(B, -1)
         out = self.global_head(feat)
         nb = c.rotation_bins
@@ -134,6 +145,29 @@ class MultiViewTransformer(nn.Module):
             "gripper": out[:, 3 * nb: 3 * nb + 2],  # logits: 0 = closed, 1 = open
             "collision": out[:, 3 * nb + 2:],  # logits: 0 = avoid collisions, 1 = ignore them
         }
+
+    def _crop_centres(self, heat: torch.Tensor, focus: torch.Tensor | None) -> torch.Tensor:
+        """(B*V, 2) (row, col) of each view's peak: the focus's in training, jittered by up to
+        two pixels so the crop features tolerate the predicted peak's error; else the heatmap's."""
+        source = heat.detach() if focus is None else focus
+        S = source.shape[-1]
+        peak = source.flatten(2).argmax(-1).flatten()  # (B*V,)
+        centres = torch.stack([peak // S, peak % S], -1)
+        if focus is not None and self.training:
+            centres = (centres + torch.randint(-2, 3, centres.shape, device=centres.device)).clamp(0, S - 1)
+        return centres
+
+
+def crop_windows(images: torch.Tensor, centres: torch.Tensor, size: int) -> torch.Tensor:
+    """(N, C, S, S) images, (N, 2) integer (row, col) centres -> (N, C, size, size) windows
+    whose pixel (size // 2, size // 2) is the centre; outside the image reads as zeros."""
+    half = size // 2
+    padded = F.pad(images, (half, half, half, half))
+    offsets = torch.arange(size, device=images.device)
+    rows = (centres[:, 0, None] + offsets)[:, :, None]  # padded coordinates of the window's rows
+    cols = (centres[:, 1, None] + offsets)[:, None, :]
+    batch = torch.arange(images.shape[0], device=images.device)[:, None, None]
+    return padded[batch, :, rows, cols].permute(0, 3, 1, 2)  # advanced indices first: (N, size, size, C)
 
 
 def count_parameters(model: nn.Module) -> int:

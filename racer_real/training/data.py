@@ -77,14 +77,27 @@ class ImitatedStep:
     goal: str
     instruction: str
     action: Waypoint
+    task: str
 
 
 def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
     """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction."""
     return [ImitatedStep(step.observation, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field),
-                         step.action)
+                         step.action, episode.task)
             for episode in episodes for step in episode.steps
             if step.action is not None and step.transition_type.value in recipe.transitions]
+
+
+def balance_tasks(items: list, tasks: list[str]) -> list:
+    """`items` (one per entry of `tasks`) with each task's items repeated round(largest task's
+    count / its own) times, as references: the rarer tasks' samples come up as often per epoch."""
+    if len(items) != len(tasks):
+        raise ValueError(f"{len(items)} items but {len(tasks)} task names")
+    by_task: dict[str, list] = {}
+    for item, task in zip(items, tasks):
+        by_task.setdefault(task, []).append(item)
+    largest = max((len(v) for v in by_task.values()), default=0)
+    return [item for group in by_task.values() for item in group * max(1, round(largest / len(group)))]
 
 
 def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:

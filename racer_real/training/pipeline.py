@@ -33,7 +33,7 @@ from racer_real.actor.train import train_actor
 from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
-from racer_real.training.data import (ImitatedStep, Split, actor_samples, imitated_steps, load_split,
+from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
                                      stage_two_samples, supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
@@ -68,8 +68,10 @@ class ActorData:
     def build(cls, split: Split, config: ActorConfig, recipe: Recipe) -> "ActorData":
         train_steps = imitated_steps(split.train, recipe)
         val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
-        return cls(train_steps=train_steps, val_steps=val_steps, train=actor_samples(train_steps, config),
-                   val=actor_samples(val_steps, config))
+        train = actor_samples(train_steps, config)
+        if recipe.balance_tasks:
+            train = balance_tasks(train, [s.task for s in train_steps])
+        return cls(train_steps=train_steps, val_steps=val_steps, train=train, val=actor_samples(val_steps, config))
 
 
 def spread(items: list, n: int) -> list:

@@ -41,6 +41,10 @@ class Recipe:
     instruction_field: str = "rich"  # one of INSTRUCTION_FIELDS (the supervisor learns this variant too)
     transitions: tuple[str, ...] = TRAINABLE_TRANSITIONS  # what the actor imitates (RVT: expert only)
     actor_epochs: float = 0.0  # > 0: actor steps = ceil(epochs * samples / global batch), replacing train.steps (each stage's)
+    # Repeat each task's actor samples round(largest task's count / its own) times, so a task the
+    # augmentation kept few episodes of (push_buttons: a tenth of data/aug120's steps) is not
+    # drowned out. Stage two crops from the unrepeated steps.
+    balance_tasks: bool = False
     validation_fraction: float = 0.1  # share of episodes held out (at least one when > 0)
     validate_every: int = 100  # actor steps between validations (each is also a resumable checkpoint)
     validation_samples: int = 48  # actor validation samples scored each time (the first N held out)

@@ -6,7 +6,7 @@ import torch
 
 from racer_real.actor.config import actor_preset
 from racer_real.actor.decode import decode_waypoints
-from racer_real.actor.model import MultiViewTransformer, count_parameters
+from racer_real.actor.model import MultiViewTransformer, count_parameters, crop_windows
 from racer_real.actor.render import Cube, view_matrices
 
 
@@ -84,6 +84,42 @@ def test_local_rotation_features_pool_where_the_focus_points(ci_config):
     plain = MultiViewTransformer(ci_config, 384).eval()
     with torch.no_grad():
         assert torch.equal(plain(**x, focus=corner)["rotation"], plain(**x)["rotation"])
+
+
+def test_crop_windows_centre_on_the_pixel_and_pad_with_zeros():
+    images = torch.arange(2 * 3 * 10 * 10, dtype=torch.float32).view(2, 3, 10, 10) + 1
+    crops = crop_windows(images, torch.tensor([[5, 4], [0, 9]]), 4)
+    assert crops.shape == (2, 3, 4, 4)
+    assert torch.equal(crops[0], images[0, :, 3:7, 2:6])  # pixel (2, 2) of the window is the centre
+    assert torch.equal(crops[1, :, 2:, :3], images[1, :, 0:2, 7:10])  # top-right corner: the rest is padding
+    assert (crops[1, :, :2] == 0).all() and (crops[1, :, :, 3] == 0).all()
+
+
+def test_rotation_crop_reads_only_the_window_where_the_focus_points(ci_config):
+    config = dataclasses.replace(ci_config, rotation_crop_px=8)
+    torch.manual_seed(0)
+    model = MultiViewTransformer(config, 384).eval()
+    x = _inputs(config)
+    B, V, S = 2, len(config.views), config.image_size_px
+    centre = torch.zeros(B, V, S, S)
+    centre[..., 20, 20] = 1.0
+    far, near = x["images"].clone(), x["images"].clone()
+    far[..., 40:, 40:] = 0.0  # outside the window of every view
+    near[..., 18:22, 18:22] = 0.0  # inside it
+    with torch.no_grad():
+        crop = model.crop_encoder(crop_windows(x["images"].flatten(0, 1), model._crop_centres(None, centre), 8))
+        crop_far = model.crop_encoder(crop_windows(far.flatten(0, 1), model._crop_centres(None, centre), 8))
+        crop_near = model.crop_encoder(crop_windows(near.flatten(0, 1), model._crop_centres(None, centre), 8))
+        free, focused = model(**x), model(**x, focus=centre)
+    assert torch.equal(crop, crop_far) and not torch.allclose(crop, crop_near)
+    assert torch.equal(free["heatmap"], focused["heatmap"])  # the crop only feeds the global head
+    assert free["rotation"].shape == (B, 3, config.rotation_bins)
+    model.train()  # training jitters the centre by up to two pixels, never outside the image
+    edge = torch.zeros(B, V, S, S)
+    edge[..., 0, S - 1] = 1.0
+    for _ in range(20):
+        c = model._crop_centres(None, edge)
+        assert (c >= 0).all() and (c < S).all() and (c[:, 0] <= 2).all() and (c[:, 1] >= S - 3).all()
 
 
 def test_language_film_brings_the_text_into_the_per_view_layers(ci_config):
