@@ -8,7 +8,7 @@ from racer_real.training.recipe import load_recipe
 from training_support import TRAINING_DIR, write_recipe
 
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
-           "racer_tiny_hour", "finetune_quickstart", "finetune_hour")
+           "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour")
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour")
 CONTINUE = ("supervisor_continue",)  # more epochs of a trained tiny supervisor, in full
