@@ -101,19 +101,20 @@ def test_rotation_crop_reads_only_the_window_where_the_focus_points(ci_config):
     model = MultiViewTransformer(config, 384).eval()
     x = _inputs(config)
     B, V, S = 2, len(config.views), config.image_size_px
-    centre = torch.zeros(B, V, S, S)
-    centre[..., 20, 20] = 1.0
+    assert S == 32
+    centre, corner = torch.zeros(B, V, S, S), torch.zeros(B, V, S, S)
+    centre[..., 8, 8], corner[..., S - 3, S - 3] = 1.0, 1.0  # windows: rows/cols 4..11 and 25..32
     far, near = x["images"].clone(), x["images"].clone()
-    far[..., 40:, 40:] = 0.0  # outside the window of every view
-    near[..., 18:22, 18:22] = 0.0  # inside it
+    far[..., 16:, 16:] = 0.0  # outside the centre's window in every view
+    near[..., 6:10, 6:10] = 0.0  # inside it
     with torch.no_grad():
         crop = model.crop_encoder(crop_windows(x["images"].flatten(0, 1), model._crop_centres(None, centre), 8))
         crop_far = model.crop_encoder(crop_windows(far.flatten(0, 1), model._crop_centres(None, centre), 8))
         crop_near = model.crop_encoder(crop_windows(near.flatten(0, 1), model._crop_centres(None, centre), 8))
-        free, focused = model(**x), model(**x, focus=centre)
+        at_centre, at_corner = model(**x, focus=centre), model(**x, focus=corner)
     assert torch.equal(crop, crop_far) and not torch.allclose(crop, crop_near)
-    assert torch.equal(free["heatmap"], focused["heatmap"])  # the crop only feeds the global head
-    assert free["rotation"].shape == (B, 3, config.rotation_bins)
+    assert torch.equal(at_centre["heatmap"], at_corner["heatmap"])  # the crop only feeds the global head
+    assert not torch.allclose(at_centre["rotation"], at_corner["rotation"])  # and follows the focus
     model.train()  # training jitters the centre by up to two pixels, never outside the image
     edge = torch.zeros(B, V, S, S)
     edge[..., 0, S - 1] = 1.0
