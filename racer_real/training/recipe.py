@@ -43,7 +43,7 @@ class Recipe:
     actor_epochs: float = 0.0  # > 0: actor steps = ceil(epochs * samples / global batch), replacing train.steps (each stage's)
     # Repeat each task's actor samples round(largest task's count / its own) times, so a task the
     # augmentation kept few episodes of (push_buttons: a tenth of data/aug120's steps) is not
-    # drowned out. Stage two crops from the unrepeated steps.
+    # drowned out. Stage two crops from the unrepeated steps; actor_epochs count the repeats.
     balance_tasks: bool = False
     validation_fraction: float = 0.1  # share of episodes held out (at least one when > 0)
     validate_every: int = 100  # actor steps between validations (each is also a resumable checkpoint)

@@ -27,7 +27,8 @@ def _eval_loss(config, model, samples, encoder) -> float:
     return float(loss)
 
 
-@pytest.mark.parametrize("options", [{}, {"local_rotation_features": True, "language_film": True, "rotation_crop_px": 8}])
+@pytest.mark.parametrize("options", [{}, {"local_rotation_features": True, "language_film": True,
+                                          "rotation_crop_px": 8}])
 def test_training_lowers_the_loss_on_a_synthetic_task(ci_config, minilm, tmp_path, options):
     config = dataclasses.replace(ci_config, train=dataclasses.replace(ci_config.train, augment=False, steps=15),
                                  **options)
