@@ -14,6 +14,12 @@ Follows the public RACER data-generation code (DESIGN.md, "Facts from the public
 - every mistake is redrawn until its position is inside the task bounds, and redrawn when it is
   within 1 cm and 5 degrees of the expert (too small to be a mistake).
 
+Not in RACER: with `push_probability` a mistake is instead a push: the hand moves straight
+(collision checks off) from the previous keyframe to a point 6-20 cm past one of the scene's
+objects at that object's height, so it shoves fixtures, tips items over and sweeps things away:
+the catastrophic scenes the supervisor must learn to ask for help in, which the paper's
+distributions almost never produce (augmentation/ask_for_help.yaml).
+
 Each axis of the hole noise is rejection-sampled on its own; since the axes are independent this
 is the same distribution as the public code's redraw of the whole vector, without its ~10^4 draws
 per grasp sample. All randomness comes from the `numpy.random.Generator` passed in.
@@ -91,6 +97,9 @@ class PerturbationConfig:
     grasp_plane_probability: float = 0.5  # chance of adding in-plane noise to the pulled-back grasp
     place_interpolation: Fraction = Fraction(lower=0.2, upper=0.8)  # toward the alignment point, gripper closed
     intermediate_fraction: Fraction = Fraction(lower=0.5, upper=0.75)  # where on the approach path to back off to
+    push_probability: float = 0.0  # chance a mistake drives through a scene object instead (0: the paper's)
+    push_past_m: tuple[float, float] = (0.06, 0.20)  # how far beyond the object's centre the push ends
+    push_min_height_m: float = 0.03  # the push runs no lower than this (the fingers stay off the table)
     min_position_change_m: float = 0.01  # a mistake closer than this *and*...
     min_rotation_change_deg: float = 5.0  # ...this to the expert is dropped and redrawn
     bounds: SceneBounds = SceneBounds()  # mistakes are redrawn until their position is inside
@@ -104,9 +113,11 @@ class PerturbationConfig:
         if len(self.alignment_mode_weights) != 3 or min(self.alignment_mode_weights) < 0 \
                 or sum(self.alignment_mode_weights) <= 0:
             raise ConfigError(f"alignment_mode_weights needs 3 non-negative weights, got {self.alignment_mode_weights}")
-        for p in (self.alignment_in_plane_probability, self.grasp_plane_probability):
+        for p in (self.alignment_in_plane_probability, self.grasp_plane_probability, self.push_probability):
             if not 0 <= p <= 1:
                 raise ConfigError(f"probabilities must be in [0, 1], got {p}")
+        if len(self.push_past_m) != 2 or not 0 <= self.push_past_m[0] < self.push_past_m[1]:
+            raise ConfigError(f"push_past_m needs [lower, upper] with 0 <= lower < upper, got {list(self.push_past_m)}")
         if not self.rotate_alignment and self.alignment_mode_weights[1] == 0 and self.alignment_mode_weights[2] == 0:
             raise ConfigError("rotate_alignment is False and no translation mode has weight: nothing to sample")
         if self.max_attempts < 1 or self.keep_per_keyframe < 1 or self.candidates_per_keyframe < self.keep_per_keyframe:
@@ -138,7 +149,7 @@ class Perturbation:
     expert: Waypoint
     mistake: Waypoint
     recovery: tuple[Waypoint, ...]  # (expert,) one-step; (intermediate, expert) two-step
-    mode: str  # rotation | translation | rotation+translation | interpolation | interpolation+plane
+    mode: str  # rotation | translation | rotation+translation | interpolation | interpolation+plane | push
     position_offset_m: float
     rotation_offset_deg: float
     attempts: int  # draws it took (redraws: out of bounds or too close to the expert)
@@ -184,13 +195,19 @@ class PerturbationSampler:
         return find_crucial_keyframes(keyframes, self.config.crucial, self.config.bounds)
 
     def sample(self, crucial: CrucialKeyframe, keyframes: Sequence[Waypoint],
-               approach_path: Sequence[Waypoint] | None = None) -> Perturbation:
+               approach_path: Sequence[Waypoint] | None = None,
+               objects: Sequence[np.ndarray] = ()) -> Perturbation:
         """A mistake for `crucial`; `approach_path` is the dense path from the previous keyframe to a
-        grasp (for the two-step recovery), the straight segment between them when not given."""
+        grasp (for the two-step recovery), the straight segment between them when not given;
+        `objects` are the scene objects' positions a push (`push_probability`) may aim at."""
         expert = keyframes[crucial.index]
         outside = too_small = 0
+        push = self.config.push_probability if len(objects) else 0.0
         for attempt in range(1, self.config.max_attempts + 1):
-            if crucial.kind is CrucialKind.ALIGNMENT:
+            # (no draw at all when pushes are off: the paper's random stream stays as it was)
+            if push > 0 and self.rng.random() < push:
+                mistake, mode = self._push(keyframes[crucial.index - 1], expert, objects)
+            elif crucial.kind is CrucialKind.ALIGNMENT:
                 mistake, mode = self._alignment(expert, keyframes[crucial.target_index])
             elif crucial.kind is CrucialKind.GRASP:
                 mistake, mode = self._grasp(expert, keyframes[crucial.reference_index])
@@ -204,7 +221,7 @@ class PerturbationSampler:
             if offset_m < self.config.min_position_change_m and offset_deg < self.config.min_rotation_change_deg:
                 too_small += 1
                 continue
-            if crucial.kind is CrucialKind.GRASP:
+            if crucial.kind is CrucialKind.GRASP and mode != "push":
                 path = approach_path or (keyframes[crucial.index - 1], expert)
                 recovery = (self.intermediate(path), expert)
             else:
@@ -273,6 +290,23 @@ class PerturbationSampler:
             position = position + noise - np.dot(noise, axis) * axis
             mode = "interpolation+plane"
         return _with(expert, position=position), mode
+
+    def _push(self, start: Waypoint, expert: Waypoint, objects: Sequence[np.ndarray]) -> tuple[Waypoint, str]:
+        """To a point past a random object, on the line from the previous keyframe over it, at the
+        object's height, in the expert's orientation and gripper state. From a high keyframe the
+        straight path may pass above the object: those pushes tend to be harmless and fail."""
+        cfg, rng = self.config, self.rng
+        target = np.asarray(objects[int(rng.integers(len(objects)))], dtype=float)
+        heading = target[:2] - start.position[:2]
+        if np.linalg.norm(heading) < 1e-6:  # right above it: push off in a random direction
+            heading = rng.normal(size=2)
+        heading = heading / np.linalg.norm(heading)
+        position = target.copy()
+        position[:2] += rng.uniform(*cfg.push_past_m) * heading
+        position[2] = max(target[2], cfg.push_min_height_m)
+        # kept inside the bounds (not redrawn): objects near the edge are the ones worth shoving off
+        position = np.clip(position, cfg.bounds.lower, cfg.bounds.upper)
+        return _with(expert, position=position, ignore_collision=True), "push"
 
     def _place(self, expert: Waypoint, alignment: Waypoint) -> tuple[Waypoint, str]:
         f = self.config.place_interpolation.sample(self.rng)

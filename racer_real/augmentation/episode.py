@@ -50,6 +50,7 @@ def augment_episode(station: "DrakeStation", episode: Episode, out: EpisodeStore
     sampler = PerturbationSampler(dataclasses.replace(p, bounds=station.scenario.bounds)
                                   if p.bounds == type(p.bounds)() else p, episode_rng(seed, episode.episode_id))
     keyframes = episode.keyframes()
+    objects = [np.asarray(o.position, dtype=float) for o in episode.info.scene_objects]  # push targets
     variation = reset_variation(station, episode)
     summary = {"episode": episode.episode_id, "task": episode.task, "tried": 0, "kept": 0, "catastrophic": 0,
                "written": [], "by_outcome": {o.value: 0 for o in Outcome}, "keyframes": [], "unperturbable": []}
@@ -59,7 +60,7 @@ def augment_episode(station: "DrakeStation", episode: Episode, out: EpisodeStore
             if kept >= p.keep_per_keyframe:
                 break
             try:
-                perturbation = sampler.sample(crucial, keyframes)
+                perturbation = sampler.sample(crucial, keyframes, objects=objects)
             except ConfigError as e:  # e.g. a closed-gripper "place" that no interpolation moves 1 cm
                 logger.warning("%s keyframe %d (%s) cannot be perturbed, skipped: %s", episode.episode_id,
                                crucial.index, crucial.kind.value, e)

@@ -4,6 +4,10 @@
   stats STORE [--json PATH]        counts per task / transition type, language richness once annotated
   show STORE EPISODE --out PNG     contact sheet of an episode's keyframes with their labels
   clean STORE                      remove tmp folders left by writers that died (never a live one)
+  merge STORE --into TARGET        copy every episode of STORE into TARGET (re-run: copies only the new)
+
+A merge keeps each episode's info, parent id included, so augmented episodes of the same demos
+(e.g. augment's ask-for-help run into a store of its own) fall into the same validation split.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from racer_real.config import atomic_write_text
 from racer_real.dataset.contact_sheet import render_contact_sheet
 from racer_real.dataset.stats import store_stats
 from racer_real.dataset.store import EpisodeStore, validate_episode
-from racer_real.errors import RacerError
+from racer_real.errors import DatasetError, RacerError
 
 logger = logging.getLogger(__name__)
 
@@ -40,7 +44,27 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, metavar="PNG", help="output image")
     s.add_argument("--columns", type=int, default=4)
     sub.add_parser("clean", parents=[common], help="remove tmp folders of dead writers")
+    m = sub.add_parser("merge", parents=[common], help="copy a store's episodes into another store")
+    m.add_argument("--into", required=True, metavar="TARGET", help="the store that receives them (made when missing)")
     return parser
+
+
+MERGED_KEY = "merged_from"  # episode meta of a merged copy: "<source store>::<episode id>"
+
+
+def _merge(source: EpisodeStore, args) -> dict:
+    target = EpisodeStore(args.into, create=True)
+    if target.root.resolve() == source.root.resolve():
+        raise DatasetError(f"merge: {args.into} is the source store itself; give another store to merge into")
+    done = {target.load_document(i)["episode"].get("meta", {}).get(MERGED_KEY) for i in target.episode_ids()}
+    ids = source.episode_ids()
+    todo = [i for i in ids if f"{source.root.resolve()}::{i}" not in done]
+    written = [target.import_episode(source, i, {MERGED_KEY: f"{source.root.resolve()}::{i}"})
+               for i in progress_bar(todo, desc="merge", unit="ep", disable=len(todo) < 20)]
+    print(f"merged {len(written)} episodes of {source.root} into {target.root} "
+          f"({len(ids) - len(todo)} merged before); it holds {len(target)} now")
+    return {"into": str(target.root), "merged": len(written), "merged_before": len(ids) - len(todo),
+            "episodes_now": len(target)}
 
 
 def _validate(store: EpisodeStore, args) -> tuple[int, dict]:
@@ -101,6 +125,9 @@ def main(argv=None) -> int:
                 shutil.rmtree(path)
                 print(f"removed {path.name}")
             result["removed"] = [p.name for p in stale]
+            rc = 0
+        elif args.command == "merge":
+            result.update(_merge(store, args))
             rc = 0
     except RacerError as e:
         print(f"error: {e}", file=sys.stderr)

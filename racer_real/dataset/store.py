@@ -22,7 +22,7 @@ import re
 import shutil
 import uuid
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import cv2
 import numpy as np
@@ -174,19 +174,10 @@ class EpisodeWriter:
         document = {"format": EPISODE_FORMAT, "schema_version": SCHEMA_VERSION,
                     "episode": info_to_json(info or self._info), "steps": self._steps}
         _write_synced(self._tmp / EPISODE_FILE, json.dumps(document, indent=1).encode())
-        _fsync_dir(self._tmp)
-        index = self._store.next_index()
-        while True:
-            target = self._store.root / episode_name(index)
-            try:
-                _rename_noreplace(self._tmp, target)
-                break
-            except FileExistsError:
-                index += 1  # another writer took this id first
-        _fsync_dir(self._store.root)
+        name = self._store._publish(self._tmp)
         self._done = True
-        logger.info("committed %s (%d steps)", target.name, len(self._steps))
-        return target.name
+        logger.info("committed %s (%d steps)", name, len(self._steps))
+        return name
 
     def discard(self) -> None:
         if not self._done:
@@ -290,6 +281,37 @@ class EpisodeStore:
     # ---- writing ----------------------------------------------------------------------
     def writer(self, info: EpisodeInfo) -> EpisodeWriter:
         return EpisodeWriter(self, info)
+
+    def _publish(self, tmp: Path) -> str:
+        """Fsync a finished tmp folder and rename it to the next free episode id; returns the id."""
+        _fsync_dir(tmp)
+        index = self.next_index()
+        while True:
+            target = self.root / episode_name(index)
+            try:
+                _rename_noreplace(tmp, target)
+                break
+            except FileExistsError:
+                index += 1  # another writer took this id first
+        _fsync_dir(self.root)
+        return target.name
+
+    def import_episode(self, source: "EpisodeStore", episode_id: str, meta: Mapping[str, Any]) -> str:
+        """Copy another store's episode in as it is (its PNGs byte for byte), with `meta` added to
+        its episode meta; atomic like a writer's commit. Returns the new id."""
+        document = source.load_document(episode_id)
+        document["episode"]["meta"] = {**document["episode"].get("meta", {}), **meta}
+        tmp = self.root / f"{TMP_PREFIX}{os.getpid()}-{uuid.uuid4().hex[:12]}"
+        tmp.mkdir()
+        try:
+            for path in sorted((source.root / episode_id).iterdir()):
+                if path.name != EPISODE_FILE:
+                    _write_synced(tmp / path.name, path.read_bytes())
+            _write_synced(tmp / EPISODE_FILE, json.dumps(document, indent=1).encode())
+            return self._publish(tmp)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
     def write(self, episode: Episode) -> str:
         with self.writer(episode.info) as w:

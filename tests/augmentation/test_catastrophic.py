@@ -51,3 +51,4 @@ def test_shipped_ask_for_help_config_loads_and_widens_the_papers_mistakes():
     assert config.perturbation.alignment_translation.upper > paper.alignment_translation.upper
     assert config.perturbation.grasp_translation.lower > paper.grasp_translation.upper
     assert config.keep_catastrophic_per_keyframe == 2
+    assert paper.push_probability == 0 < config.perturbation.push_probability  # pushes only in this config

@@ -94,3 +94,30 @@ def test_two_step_recovery_of_a_grasp_mistake(fruit_station, fruit_demo, rng):
                   [TransitionType.EXPERT] * (crucial.index - 1)
                   + [TransitionType.PERTURBATION, TransitionType.INTERMEDIATE, TransitionType.RECOVERY]
                   + [TransitionType.EXPERT] * (n - crucial.index))
+
+
+def test_a_push_through_the_scene_ends_in_a_stored_catastrophe(fruit_station, fruit_demo):
+    """The ask-for-help data: a hand driven through a fruit and far past it sweeps the fruit away."""
+    _, episode = fruit_demo
+    config = dataclasses.replace(CONFIG, perturbation=dataclasses.replace(
+        CONFIG.perturbation, bounds=fruit_station.scenario.bounds, push_probability=1.0, push_past_m=(0.35, 0.45)))
+    sampler = PerturbationSampler(config.perturbation, np.random.default_rng(0))
+    keyframes = episode.keyframes()
+    fruit = [np.asarray(o.position) for o in episode.info.scene_objects if o.name in ("apple", "lemon", "banana")]
+    crucial = _crucial(sampler, episode, CrucialKind.GRASP)  # from above the fruit: the hand runs low
+    outcomes = []
+    for _ in range(6):
+        p = sampler.sample(crucial, keyframes, objects=fruit)
+        assert p.mode == "push" and p.mistake.ignore_collision
+        rollout = roll_out(fruit_station, episode, p, config)
+        outcomes.append(rollout.outcome)
+        if rollout.outcome is Outcome.CATASTROPHIC:
+            break
+    assert rollout.outcome is Outcome.CATASTROPHIC, outcomes
+    assert rollout.catastrophe.kind in ("off_table", "out_of_reach") and rollout.catastrophe.body in (
+        "apple", "lemon", "banana")
+    steps = augmented_steps(fruit_station, episode, rollout)
+    types = [s.transition_type for s in steps]
+    assert types[crucial.index - 1] is TransitionType.PERTURBATION and types.count(TransitionType.CATASTROPHIC) == 1
+    assert types[-1] is TransitionType.CATASTROPHIC  # the rollout ends there: nothing recovers from it
+    assert steps[-1].action is None and steps[-1].failure_reason == rollout.catastrophe.reason

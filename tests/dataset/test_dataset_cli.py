@@ -67,3 +67,27 @@ def test_show_renders_a_contact_sheet(tmp_path):
     red = np.all(sheet == (220, 50, 47), axis=-1)  # the perturbation step's border
     assert red.any()
     assert main(["show", str(store.root), "episode_000042", "--out", str(out)]) == 1  # unknown episode
+
+
+def test_merge_copies_episodes_as_they_are_and_only_once(tmp_path):
+    source = _store(tmp_path)
+    target = EpisodeStore(tmp_path / "target", create=True)
+    rng = np.random.default_rng(1)
+    target.write(Episode(info=dataset_synth.info("open_drawer", parent_id="episode_000007"),
+                         steps=dataset_synth.steps(rng, 3)))
+    out = tmp_path / "merge.json"
+    assert main(["merge", str(source.root), "--into", str(target.root), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["merged"] == 5 and len(target) == 6
+    for i, copy_id in zip(source.episode_ids(), target.episode_ids()[1:]):
+        original, copy = source.load(i), target.load(copy_id)
+        assert copy.info.task == original.info.task and copy.info.parent_id == original.info.parent_id
+        assert copy.info.meta["merged_from"].endswith(f"::{i}")
+        for a, b in zip(original.steps, copy.steps):
+            assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_m, b.depth_m)
+            assert a.transition_type == b.transition_type and np.array_equal(a.X_BaseEE, b.X_BaseEE)
+    # a re-run (e.g. after an interruption) copies only what is not there yet
+    source.write(Episode(info=dataset_synth.info("push_buttons"), steps=dataset_synth.steps(rng, 2)))
+    assert main(["merge", str(source.root), "--into", str(target.root), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["merged"] == 1 and len(target) == 7
+    assert not target.tmp_dirs()
+    assert main(["merge", str(source.root), "--into", str(source.root)]) == 1  # into itself: refused

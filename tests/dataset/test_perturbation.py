@@ -161,3 +161,38 @@ def test_task_overrides():
     with pytest.raises(ConfigError, match="lower < upper"):
         PerturbationConfig(grasp_translation=HoleNoise(sigma=0.3, lower=0.05, upper=0.03))
     assert find_crucial_keyframes(PICK_AND_PLACE, jar.crucial)  # the crucial rules travel with the config
+
+
+def test_pushes_drive_through_a_scene_object_and_past_it():
+    objects = [np.array([0.45, -0.10, 0.04]), np.array([0.60, 0.20, 0.0])]
+    config = PerturbationConfig(push_probability=0.6)
+    sampler = PerturbationSampler(config, np.random.default_rng(0))
+    crucial = next(c for c in sampler.crucial_keyframes(PICK_AND_PLACE) if c.kind is CrucialKind.GRASP)
+    start = PICK_AND_PLACE[crucial.index - 1]
+    samples = [sampler.sample(crucial, PICK_AND_PLACE, objects=objects) for _ in range(600)]
+    pushes = [s for s in samples if s.mode == "push"]
+    assert abs(len(pushes) / len(samples) - 0.6) < 0.06
+    aimed = [0, 0]
+    for s in pushes:
+        p = s.mistake.position
+        assert s.mistake.ignore_collision is True and len(s.recovery) == 1 and s.recovery[0] is s.expert
+        assert config.bounds.contains(p) and p[2] >= config.push_min_height_m - 1e-12
+        # beyond one of the objects, on the line from the previous keyframe through it
+        for k, o in enumerate(objects):
+            heading = (o[:2] - start.position[:2]) / np.linalg.norm(o[:2] - start.position[:2])
+            past = p[:2] - o[:2]
+            if np.linalg.norm(past - np.dot(past, heading) * heading) < 1e-9:
+                assert 0.06 - 1e-9 <= np.dot(past, heading) < 0.20 and p[2] == max(o[2], 0.03)
+                aimed[k] += 1
+    assert sum(aimed) == len(pushes) and min(aimed) > 0.3 * len(pushes)
+    # the grasps that are not pushes keep their two-step recovery; no objects: the paper's mistakes
+    assert all(s.two_step for s in samples if s.mode != "push")
+    plain = PerturbationSampler(config, np.random.default_rng(0))
+    assert all(plain.sample(crucial, PICK_AND_PLACE).mode != "push" for _ in range(100))
+    # pushes off draw nothing extra: the paper's random stream is unchanged by passing objects
+    a = PerturbationSampler(PerturbationConfig(), np.random.default_rng(5)).sample(crucial, PICK_AND_PLACE)
+    b = PerturbationSampler(PerturbationConfig(), np.random.default_rng(5)).sample(crucial, PICK_AND_PLACE,
+                                                                                  objects=objects)
+    assert np.array_equal(a.mistake.to_array(), b.mistake.to_array())
+    with pytest.raises(ConfigError, match="push_past_m"):
+        PerturbationConfig(push_past_m=(0.2, 0.1))
