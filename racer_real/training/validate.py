@@ -60,22 +60,30 @@ def _waypoint_metrics(predicted: list[Waypoint], targets: list[Waypoint]) -> dic
             "samples": len(predicted)}
 
 
-def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:
-    """Greedy replies on held-out samples: assessment accuracy, instruction agreement, help recall."""
+def supervisor_replies(supervisor, samples, progress=None) -> list:
+    """The supervisor's greedy reply to every sample (`progress`: an iterable wrapper, e.g. a bar)."""
+    wrap = progress or (lambda items: items)
+    return [supervisor.next_instruction(s.image, s.goal, s.prev_instruction, s.state_description)
+            for s in wrap(samples)]
+
+
+def reply_metrics(samples, replies, object_names: tuple[str, ...] = ()) -> dict:
+    """Assessment accuracy, instruction agreement (and its parts), ask-for-help recall on the
+    catastrophic samples and false alarms on the others."""
     from racer_real.language.prompt import Assessment
     from racer_real.language.semantics import agreement_parts
 
     if not samples:
         return {}
-    assessed, agree, help_hits, help_total = [], [], 0, 0
-    for s in samples:
-        out = supervisor.next_instruction(s.image, s.goal, s.prev_instruction, s.state_description)
+    assessed, agree, help_hits, help_total, false_alarms = [], [], 0, 0, 0
+    for s, out in zip(samples, replies, strict=True):
         if s.assessment is not Assessment.UNKNOWN:
             assessed.append(out.assessment is s.assessment)
         if s.ask_for_help:
             help_total += 1
             help_hits += out.ask_for_help
         else:
+            false_alarms += out.ask_for_help
             agree.append(agreement_parts(out.next_instruction, s.next_instruction, object_names))
     metrics = {"samples": len(samples),
                "instruction_agreement": float(np.mean([all(a.values()) for a in agree])) if agree else float("nan"),
@@ -84,4 +92,12 @@ def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ())
         metrics[f"{part}_agreement"] = float(np.mean([a[part] for a in agree])) if agree else float("nan")
     if help_total:
         metrics["ask_for_help_recall"] = help_hits / help_total
+        metrics["catastrophic_samples"] = help_total
+    if len(samples) > help_total:
+        metrics["false_help_rate"] = false_alarms / (len(samples) - help_total)
     return metrics
+
+
+def validate_supervisor(supervisor, samples, object_names: tuple[str, ...] = ()) -> dict:
+    """Greedy replies on held-out samples, scored by `reply_metrics`."""
+    return reply_metrics(samples, supervisor_replies(supervisor, samples), object_names)

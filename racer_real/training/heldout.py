@@ -1,0 +1,91 @@
+"""`python -m racer_real.training.heldout CHECKPOINT STORE`: the supervisor's replies on held-out episodes.
+
+    python -m racer_real.training.heldout runs/sup_help data/aug120_help --json out/heldout.json
+
+The store's validation split by the checkpoint's own recipe (the validation_fraction and seed it
+trained with, so none of these episodes was trained on), every supervisor sample in it (or
+--samples N spread through them): instruction agreement and its parts (movement directions,
+gripper action, target object, parsed from both texts), assessment accuracy, ask-for-help recall
+on the catastrophic steps and false alarms on the others, per task and overall.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from racer_real.cli import add_common_args, progress_bar, run_command
+
+COLUMNS = (("samples", "samples", "{:d}"), ("instruction_agreement", "agree", "{:.1%}"),
+           ("directions_agreement", "dirs", "{:.1%}"), ("gripper_agreement", "grip", "{:.1%}"),
+           ("objects_agreement", "objs", "{:.1%}"), ("assessment_accuracy", "assess", "{:.1%}"),
+           ("catastrophic_samples", "catastr", "{:d}"), ("ask_for_help_recall", "help", "{:.1%}"),
+           ("false_help_rate", "false help", "{:.1%}"))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m racer_real.training.heldout", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("checkpoint", type=Path, help="RACER checkpoint folder with a supervisor/ (train's --out)")
+    parser.add_argument("store", type=Path, help="the store it trained on (or one with the same episode families)")
+    parser.add_argument("--recipe", type=Path, help="recipe whose split to use (default: the checkpoint's recipe.yaml)")
+    parser.add_argument("--samples", type=int, help="score this many held-out samples, spread evenly (default: all)")
+    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_common_args(parser, station=False)
+    return parser
+
+
+def table(per_task: dict[str, dict]) -> str:
+    lines = [f"{'task':<24}" + "".join(f"{title:>11}" for _, title, _ in COLUMNS)]
+    for task, metrics in per_task.items():
+        cells = [fmt.format(metrics[key]) if key in metrics else "-" for key, _, fmt in COLUMNS]
+        lines.append(f"{task:<24}" + "".join(f"{c:>11}" for c in cells))
+    return "\n".join(lines)
+
+
+def _run(args) -> dict:
+    import torch
+
+    from racer_real.errors import ConfigError
+    from racer_real.supervisor import Supervisor
+    from racer_real.training.checkpoint import RECIPE_FILE, RacerCheckpoint
+    from racer_real.training.data import load_split, supervisor_samples
+    from racer_real.training.pipeline import spread
+    from racer_real.training.recipe import load_recipe
+    from racer_real.training.validate import reply_metrics, supervisor_replies
+
+    checkpoint = RacerCheckpoint(args.checkpoint)
+    if not checkpoint.has_supervisor:
+        raise ConfigError(f"{args.checkpoint} has no supervisor/ to score; give a checkpoint trained with one")
+    recipe = load_recipe(args.recipe or checkpoint.root / RECIPE_FILE)
+    torch.set_num_threads(args.threads)
+    validation = load_split(args.store, recipe).validation
+    samples = supervisor_samples(validation, recipe)
+    if args.samples is not None:
+        samples = spread(samples, args.samples)
+    if not samples:
+        raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
+                          "(python -m racer_real.annotate) or raise the recipe's validation_fraction")
+    names = tuple(sorted({o.name for e in validation for o in e.info.scene_objects}))
+    supervisor = Supervisor.from_pretrained(checkpoint.supervisor_dir)
+    replies = supervisor_replies(supervisor, samples, progress=lambda items: progress_bar(
+        items, desc="held-out", unit="sample", disable=args.no_progress))
+    per_task = {}
+    for task in sorted({s.task for s in samples}):
+        picked = [(s, r) for s, r in zip(samples, replies) if s.task == task]
+        per_task[task] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
+    per_task["all"] = reply_metrics(samples, replies, names)
+    print(f"{args.checkpoint}: {len(samples)} held-out samples of {len(validation)} episodes in {args.store}")
+    print(table(per_task))
+    return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
+            "validation_episodes": len(validation), "metrics": per_task, "ok": True}
+
+
+def main(argv=None) -> int:
+    return run_command("heldout", _run, build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

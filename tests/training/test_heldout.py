@@ -1,0 +1,57 @@
+"""Held-out supervisor scores: the metric arithmetic on known replies, and the command on a trained checkpoint."""
+
+import json
+
+import numpy as np
+import pytest
+
+from racer_real import train as train_cmd
+from racer_real.language.prompt import Assessment, SupervisorOutput
+from racer_real.supervisor.data import SupervisorSample
+from racer_real.training import heldout
+from racer_real.training.validate import reply_metrics
+
+from training_support import write_recipe
+
+
+def _sample(instruction, assessment=Assessment.SUCCESS, help_=False):
+    return SupervisorSample(image=np.zeros((4, 4, 3), np.uint8), goal="open the drawer", prev_instruction="x",
+                            state_description="", target="", next_instruction=instruction, assessment=assessment,
+                            ask_for_help=help_, task="open_drawer")
+
+
+def _reply(instruction, assessment=Assessment.SUCCESS, help_=False):
+    return SupervisorOutput(assessment=assessment, analysis="", next_instruction=instruction, ask_for_help=help_,
+                            well_formed=True)
+
+
+def test_reply_metrics_count_agreement_help_and_false_alarms():
+    samples = [_sample("Move left a little."), _sample("Move left a little."), _sample("Close the gripper."),
+               _sample("Move down.", Assessment.FAILURE), _sample("", Assessment.FAILURE, help_=True),
+               _sample("", Assessment.FAILURE, help_=True)]
+    replies = [_reply("Move left slightly."), _reply("Move right a little."), _reply("Close the gripper.", help_=True),
+               _reply("Move down.", Assessment.SUCCESS), _reply("Stop.", Assessment.FAILURE, help_=True),
+               _reply("Move up.", Assessment.FAILURE)]
+    m = reply_metrics(samples, replies)
+    assert m["samples"] == 6 and m["catastrophic_samples"] == 2
+    assert m["instruction_agreement"] == pytest.approx(3 / 4)  # only the "right" for "left" disagrees
+    assert m["directions_agreement"] == pytest.approx(3 / 4) and m["gripper_agreement"] == 1.0
+    assert m["assessment_accuracy"] == pytest.approx(5 / 6)
+    assert m["ask_for_help_recall"] == 0.5 and m["false_help_rate"] == 0.25
+    with pytest.raises(ValueError):
+        reply_metrics(samples, replies[:-1])  # every sample needs its reply
+
+
+def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
+    out = tmp_path / "run"
+    assert train_cmd.main([str(store), "--out", str(out), "--recipe", str(write_recipe(tmp_path, "pre")),
+                           "--no-progress"]) == 0
+    assert heldout.main([str(out), str(store), "--threads", "1", "--no-progress", "--json",
+                         str(tmp_path / "h.json")]) == 0
+    result = json.loads((tmp_path / "h.json").read_text())
+    card = json.loads((out / "model_card.json").read_text())
+    overall = result["metrics"]["all"]
+    assert result["validation_episodes"] == card["data"]["validation_episodes"] >= 1
+    assert overall["samples"] == sum(m["samples"] for task, m in result["metrics"].items() if task != "all")
+    assert 0 <= overall["instruction_agreement"] <= 1 and 0 <= overall["assessment_accuracy"] <= 1
+    assert heldout.main([str(out / "actor"), str(store), "--no-progress"]) != 0  # not a checkpoint folder
