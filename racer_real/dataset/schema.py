@@ -96,6 +96,11 @@ class ImageSource:
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return self._loader()
 
+    def release(self) -> None:
+        """Forget the decoded arrays (read again on next use): a store's worth of decoded steps is
+        tens of GB, so bulk readers that keep a smaller product of each step drop them after use."""
+        self.__dict__.pop("arrays", None)
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
 class Step:

@@ -88,8 +88,10 @@ def samples_from_episode(episode: Episode, variant: str = "rich",
             target = compose_reply(assessment, next_instruction, analysis, ask_for_help=ask_for_help)
         if ask_for_help:
             next_instruction = HELP_INSTRUCTION
+        image = _resize(step.rgb, image_size)
+        step.images.release()  # keep the (small) copy only: a store's decoded steps do not fit in memory
         samples.append(SupervisorSample(
-            image=_resize(step.rgb, image_size), goal=episode.goal, prev_instruction=prev_instruction,
+            image=image, goal=episode.goal, prev_instruction=prev_instruction,
             state_description=description, target=target, next_instruction=next_instruction,
             assessment=assessment, ask_for_help=ask_for_help, task=episode.task,
             episode_id=episode.episode_id or "", step_index=i))

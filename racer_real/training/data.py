@@ -16,7 +16,7 @@ import numpy as np
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorSample, sample_from_observation, stage_two_sample
 from racer_real.contracts import Observation, Waypoint
-from racer_real.dataset.schema import Episode
+from racer_real.dataset.schema import Episode, Step
 from racer_real.dataset.store import EpisodeStore
 from racer_real.errors import DatasetError
 from racer_real.training.recipe import Recipe
@@ -71,19 +71,25 @@ def instruction_for(step, goal: str, field: str) -> str:
 
 @dataclasses.dataclass(frozen=True)
 class ImitatedStep:
-    """One step the actor learns from: what it saw, its language, and the waypoint taken."""
+    """One step the actor learns from: what it saw (decoded on use), its language, and the waypoint taken."""
 
-    observation: Observation
+    step: Step
     goal: str
     instruction: str
-    action: Waypoint
     task: str
+
+    @property
+    def observation(self) -> Observation:
+        return self.step.observation
+
+    @property
+    def action(self) -> Waypoint:
+        return self.step.action
 
 
 def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
     """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction."""
-    return [ImitatedStep(step.observation, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field),
-                         step.action, episode.task)
+    return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field), episode.task)
             for episode in episodes for step in episode.steps
             if step.action is not None and step.transition_type.value in recipe.transitions]
 
@@ -100,15 +106,21 @@ def balance_tasks(items: list, tasks: list[str]) -> list:
     return [item for group in by_task.values() for item in group * max(1, round(largest / len(group)))]
 
 
+def _released(step: ImitatedStep, sample):
+    step.step.images.release()  # the sample keeps what it needs of the images
+    return sample
+
+
 def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
-    return [sample_from_observation(s.observation, s.goal, s.instruction, s.action, config.bounds, config.voxel_m)
+    return [_released(s, sample_from_observation(s.observation, s.goal, s.instruction, s.action, config.bounds,
+                                                 config.voxel_m))
             for s in steps]
 
 
 def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
     """Stage-two samples of a two-stage `config`: crops around the labelled position."""
-    crops = (stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position, config.bounds,
-                              config.stage_two, training=True) for s in steps)
+    crops = (_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
+                                           config.bounds, config.stage_two, training=True)) for s in steps)
     return [c for c in crops if c is not None]
 
 

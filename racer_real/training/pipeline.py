@@ -61,17 +61,24 @@ class ActorData:
 
     train_steps: list[ImitatedStep]
     val_steps: list[ImitatedStep]
-    train: list[ActorSample]
+    train: list[ActorSample]  # empty when built without samples
     val: list[ActorSample]
+    train_count: int  # training samples per epoch (balanced), built or not
 
     @classmethod
-    def build(cls, split: Split, config: ActorConfig, recipe: Recipe) -> "ActorData":
+    def build(cls, split: Split, config: ActorConfig, recipe: Recipe, samples: bool = True) -> "ActorData":
+        """`samples=False` keeps only the steps: the supervisor part needs the counts, not the point
+        clouds, which are most of the memory (about 2 MB per sample)."""
         train_steps = imitated_steps(split.train, recipe)
         val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
-        train = actor_samples(train_steps, config)
+        train = actor_samples(train_steps, config) if samples else list(train_steps)
         if recipe.balance_tasks:
             train = balance_tasks(train, [s.task for s in train_steps])
-        return cls(train_steps=train_steps, val_steps=val_steps, train=train, val=actor_samples(val_steps, config))
+        count = len(train)
+        if not samples:
+            return cls(train_steps=train_steps, val_steps=val_steps, train=[], val=[], train_count=count)
+        return cls(train_steps=train_steps, val_steps=val_steps, train=train, val=actor_samples(val_steps, config),
+                   train_count=count)
 
 
 def spread(items: list, n: int) -> list:
@@ -135,10 +142,10 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
     with torch_threads(recipe.torch_threads):
         t0 = time.perf_counter()
         split = load_split(store, recipe)
-        data = ActorData.build(split, actor_config, recipe)
-        if not data.train:
+        data = ActorData.build(split, actor_config, recipe, samples=part != "supervisor")
+        if not data.train_steps:
             raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
-        actor_config = _with_epochs(actor_config, recipe, len(data.train))
+        actor_config = _with_epochs(actor_config, recipe, data.train_count)
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
         metrics, wall, sup_counts = {}, {"data": data_s}, None
@@ -163,8 +170,8 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         actor_done = actor["step"] >= actor_config.total_steps
         finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
-                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": len(data.train),
-                         "actor_validation_samples": len(data.val), **sup_counts},
+                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": data.train_count,
+                         "actor_validation_samples": len(data.val_steps), **sup_counts},
                 "actor_config": to_plain(actor_config),
                 "supervisor_config": to_plain(supervisor_config) if supervisor_config else None,
                 "metrics": metrics, "wall_time_s": wall, "finished": finished,

@@ -167,3 +167,15 @@ def test_point_cloud_in_base_frame():
     assert np.allclose(centre[:2], [1.0, 0.0], atol=1.0 / k.fx)  # the principal ray lands at the camera's x, y
     cropped = np.asarray(step.point_cloud(SceneBounds(lower=(0.9, -0.1, 1.0), upper=(1.1, 0.1, 2.0))).points)
     assert 0 < len(cropped) < len(points) and np.all(np.abs(cropped[:, 0] - 1.0) <= 0.1)
+
+
+def test_released_images_are_read_again_from_the_store(tmp_path):
+    rng = np.random.default_rng(4)
+    store = EpisodeStore(tmp_path, create=True)
+    episode = store.load(store.write(Episode(info=dataset_synth.info(), steps=dataset_synth.steps(rng, 2))))
+    step = episode.steps[0]
+    rgb, depth = step.rgb.copy(), step.depth_m.copy()
+    assert "arrays" in vars(step.images)  # decoded once, then kept ...
+    step.images.release()
+    assert "arrays" not in vars(step.images)  # ... until released: the arrays are gone from memory
+    assert np.array_equal(step.rgb, rgb) and np.array_equal(step.depth_m, depth)  # and decoded again on use

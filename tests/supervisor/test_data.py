@@ -54,3 +54,14 @@ def test_many_episodes(episodes):
     samples = list(samples_from_episodes(episodes, "rich"))
     assert {s.episode_id for s in samples} == {e.episode_id for e in episodes}
     assert sum(s.ask_for_help for s in samples) == 2
+
+
+def test_samples_keep_their_small_image_only(tmp_path):
+    from racer_real.dataset import EpisodeStore
+
+    store = EpisodeStore(tmp_path, create=True)
+    episode = store.load(store.write(make_episode(1, perturb=True)))
+    samples = samples_from_episode(episode, "rich", image_size=(32, 24))
+    # a store's worth of decoded full-size steps would not fit in memory: none is kept
+    assert samples and not any("arrays" in vars(step.images) for step in episode.steps)
+    assert all(s.image.shape == (24, 32, 3) for s in samples)

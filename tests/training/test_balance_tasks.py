@@ -19,3 +19,22 @@ def test_balance_tasks_leaves_one_task_alone_and_rejects_mismatched_names():
     assert balance_tasks(items, ["drawer"] * 4) == items
     with pytest.raises(ValueError, match="4 items but 3 task names"):
         balance_tasks(items, ["drawer"] * 3)
+
+
+@pytest.mark.parametrize("balance", [False, True])
+def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, balance, tmp_path):
+    from racer_real.training.data import load_split
+    from racer_real.training.pipeline import ActorData
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "count", balance_tasks=balance))
+    full = ActorData.build(load_split(store, recipe), recipe.actor(), recipe)
+    split = load_split(store, recipe)
+    counted = ActorData.build(split, recipe.actor(), recipe, samples=False)  # the supervisor part's data
+    assert counted.train_count == full.train_count == len(full.train) and not counted.train and not counted.val
+    assert len(counted.val_steps) == len(full.val_steps)
+    assert not any("arrays" in vars(step.images) for e in split.train + split.validation for step in e.steps)
+    # building the samples leaves no decoded image behind either: the samples hold what they need
+    assert not any("arrays" in vars(s.step.images) for s in full.train_steps)

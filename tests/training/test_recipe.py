@@ -11,7 +11,7 @@ SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour")
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour")
-CONTINUE = ("supervisor_continue",)  # more epochs of a trained tiny supervisor, in full
+CONTINUE = ("supervisor_continue", "supervisor_help")  # more epochs of a trained tiny supervisor, in full
 
 
 @pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY + CONTINUE)
