@@ -102,10 +102,12 @@ class SceneMonitor:
             if name in cfg.fixtures:
                 shift = float(np.linalg.norm(p[:2] - X0[:2, 3]))
                 turn = _angle_deg(X0[:3, :3], X[:3, :3])
-                if shift > cfg.fixture_shift_m or turn > cfg.fixture_turn_deg:
+                moved = ([f"shoved {100 * shift:.0f} cm"] if shift > cfg.fixture_shift_m else []) + (
+                    [f"turned {turn:.0f} degrees"] if turn > cfg.fixture_turn_deg else [])
+                if moved:  # (a turned fixture is named as turned: "shoved 0 cm" would be no reason)
                     jam = " and its drawers may jam" if name == "cabinet" else ""
                     return Catastrophe(body=name, kind="out_of_place",
-                                       reason=f"The {thing} was shoved {100 * shift:.0f} cm out of place{jam}.")
+                                       reason=f"The {thing} was {' and '.join(moved)} out of place{jam}.")
             elif name not in cfg.orientation_free and _tilt_deg(X0[:3, :3], X[:3, :3]) > cfg.tilt_deg:
                 return Catastrophe(body=name, kind="knocked_over", reason=f"The {thing} was knocked over.")
             if cfg.check_reach and s.scenario.bounds.contains(X0[:3, 3]) and not s.scenario.bounds.contains(p):

@@ -40,6 +40,23 @@ def test_tipped_container_is_knocked_over_but_a_rolled_fruit_is_not(fruit_statio
     assert found is not None and (found.kind, found.body) == ("knocked_over", "blue_bowl")
 
 
+def test_a_turned_fixture_is_out_of_place_and_said_to_be_turned(fruit_station):
+    from racer_real.augmentation.catastrophic import CatastrophicConfig
+    from racer_real.perturbation import rotation_about
+
+    fruit_station.reset(seed=1)
+    monitor = SceneMonitor(fruit_station, CatastrophicConfig(fixtures=("blue_bowl",)))  # the bowl as furniture
+    X = fruit_station.body_pose("blue_bowl")
+    X[:3, :3] = rotation_about(np.array([0.0, 0.0, 1.0]), np.radians(15)) @ X[:3, :3]  # turned in place
+    fruit_station.set_body_pose("blue_bowl", X)
+    found = monitor.check()
+    assert (found.kind, found.body) == ("out_of_place", "blue_bowl")
+    assert found.reason == "The blue bowl was turned 15 degrees out of place."
+    X[:2, 3] += [0.05, 0.0]  # and shoved
+    fruit_station.set_body_pose("blue_bowl", X)
+    assert monitor.check().reason == "The blue bowl was shoved 5 cm and turned 15 degrees out of place."
+
+
 def test_shipped_ask_for_help_config_loads_and_widens_the_papers_mistakes():
     from pathlib import Path
 
