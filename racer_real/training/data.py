@@ -111,6 +111,11 @@ def _released(step: ImitatedStep, sample):
     return sample
 
 
+def repeat_help(samples: list, times: int) -> list:
+    """`samples` with each ask-for-help one `times` times in all (as references)."""
+    return samples + [s for s in samples if s.ask_for_help] * (times - 1)
+
+
 def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
     return [_released(s, sample_from_observation(s.observation, s.goal, s.instruction, s.action, config.bounds,
                                                  config.voxel_m))

@@ -34,7 +34,7 @@ from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     stage_two_samples, supervisor_samples)
+                                     repeat_help, stage_two_samples, supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -283,6 +283,7 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
     if not train:
         raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
                            f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
+    train = repeat_help(train, recipe.supervisor_help_repeats)
     result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress)
     val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
     names = tuple(sorted({o.name for e in split.validation for o in e.info.scene_objects}))

@@ -45,6 +45,9 @@ class Recipe:
     # augmentation kept few episodes of (push_buttons: a tenth of data/aug120's steps) is not
     # drowned out. Stage two crops from the unrepeated steps; actor_epochs count the repeats.
     balance_tasks: bool = False
+    # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
+    # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
+    supervisor_help_repeats: int = 1
     validation_fraction: float = 0.1  # share of episodes held out (at least one when > 0)
     validate_every: int = 100  # actor steps between validations (each is also a resumable checkpoint)
     validation_samples: int = 48  # actor validation samples scored each time (the first N held out)
@@ -69,8 +72,8 @@ class Recipe:
                 raise ConfigError(f"transition {t!r} cannot be imitated; {closest_names(t, TRAINABLE_TRANSITIONS)}")
         if not 0 <= self.validation_fraction < 1 or self.actor_epochs < 0:
             raise ConfigError("validation_fraction must lie in [0, 1) and actor_epochs be >= 0")
-        if min(self.validate_every, self.validation_samples) < 1:
-            raise ConfigError("validate_every and validation_samples must be >= 1")
+        if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats) < 1:
+            raise ConfigError("validate_every, validation_samples and supervisor_help_repeats must be >= 1")
         if min(self.supervisor_validation_samples, self.torch_threads, self.supervisor_image_px) < 0:
             raise ConfigError("supervisor_validation_samples, supervisor_image_px and torch_threads must be >= 0")
         unknown = set(self.scratch_overrides) - {"actor", "supervisor"}

@@ -1,8 +1,8 @@
-"""The actor's training data: task balancing repeats the rarer tasks' samples, never copies them."""
+"""Training data: task balancing and ask-for-help repeats reuse the rarer samples, never copy them."""
 
 import pytest
 
-from racer_real.training.data import balance_tasks
+from racer_real.training.data import balance_tasks, repeat_help
 
 
 def test_balance_tasks_repeats_the_rarer_tasks_by_the_rounded_ratio():
@@ -38,3 +38,14 @@ def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, b
     assert not any("arrays" in vars(step.images) for e in split.train + split.validation for step in e.steps)
     # building the samples leaves no decoded image behind either: the samples hold what they need
     assert not any("arrays" in vars(s.step.images) for s in full.train_steps)
+
+
+def test_repeat_help_repeats_only_the_catastrophic_samples():
+    class Sample:
+        def __init__(self, ask_for_help):
+            self.ask_for_help = ask_for_help
+
+    samples = [Sample(False), Sample(True), Sample(False), Sample(True)]
+    assert repeat_help(samples, 1) == samples
+    repeated = repeat_help(samples, 3)
+    assert len(repeated) == 8 and [sum(r is s for r in repeated) for s in samples] == [1, 3, 1, 3]

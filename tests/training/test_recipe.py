@@ -11,7 +11,7 @@ SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour")
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour")
-CONTINUE = ("supervisor_continue", "supervisor_help")  # more epochs of a trained tiny supervisor, in full
+CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat")  # more epochs of a trained tiny supervisor, in full
 
 
 @pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY + CONTINUE)
@@ -76,6 +76,7 @@ def test_scratch_overrides_apply_only_to_scratch():
     ({"instruction_field": "none"}, "no supervisor variant"),
     ({"validation_fraction": 1.5}, "validation_fraction"),
     ({"scratch_overrides": {"actr": {}}}, "scratch_overrides"),
+    ({"supervisor_help_repeats": 0}, "supervisor_help_repeats"),
 ])
 def test_bad_recipes_name_the_problem(tmp_path, fields, message):
     with pytest.raises(ConfigError, match=message):
