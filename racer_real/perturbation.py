@@ -97,7 +97,7 @@ class PerturbationConfig:
     grasp_plane_probability: float = 0.5  # chance of adding in-plane noise to the pulled-back grasp
     place_interpolation: Fraction = Fraction(lower=0.2, upper=0.8)  # toward the alignment point, gripper closed
     intermediate_fraction: Fraction = Fraction(lower=0.5, upper=0.75)  # where on the approach path to back off to
-    push_probability: float = 0.0  # chance a mistake drives through a scene object instead (0: the paper's)
+    push_probability: float = 0.0  # chance a mistake is a push past a scene object instead (0: the paper's)
     push_past_m: tuple[float, float] = (0.06, 0.20)  # how far beyond the object's centre the push ends
     push_min_height_m: float = 0.03  # the push runs no lower than this (the fingers stay off the table)
     min_position_change_m: float = 0.01  # a mistake closer than this *and*...
