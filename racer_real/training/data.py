@@ -129,6 +129,11 @@ def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[Ac
     return [c for c in crops if c is not None]
 
 
+def scene_object_names(episodes) -> tuple[str, ...]:
+    """Every scene object named in `episodes`: what the agreement parser may read as a target."""
+    return tuple(sorted({o.name for e in episodes for o in e.info.scene_objects}))
+
+
 def supervisor_samples(episodes, recipe: Recipe):
     from racer_real.supervisor.data import samples_from_episodes
 

@@ -1,6 +1,6 @@
 """`python -m racer_real.training.heldout CHECKPOINT STORE`: the supervisor's replies on held-out episodes.
 
-    python -m racer_real.training.heldout runs/sup_help data/aug120_help --json out/heldout.json
+    python -m racer_real.training.heldout runs/sup_help data/aug120help --json out/heldout.json
 
 The store's validation split by the checkpoint's own recipe (the validation_fraction and seed it
 trained with, so none of these episodes was trained on), every supervisor sample in it (or
@@ -51,7 +51,7 @@ def _run(args) -> dict:
     from racer_real.errors import ConfigError
     from racer_real.supervisor import Supervisor
     from racer_real.training.checkpoint import RECIPE_FILE, RacerCheckpoint
-    from racer_real.training.data import load_split, supervisor_samples
+    from racer_real.training.data import load_split, scene_object_names, supervisor_samples
     from racer_real.training.pipeline import spread
     from racer_real.training.recipe import load_recipe
     from racer_real.training.validate import reply_metrics, supervisor_replies
@@ -68,7 +68,7 @@ def _run(args) -> dict:
     if not samples:
         raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
                           "(python -m racer_real.annotate) or raise the recipe's validation_fraction")
-    names = tuple(sorted({o.name for e in validation for o in e.info.scene_objects}))
+    names = scene_object_names(validation)
     supervisor = Supervisor.from_pretrained(checkpoint.supervisor_dir)
     replies = supervisor_replies(supervisor, samples, progress=lambda items: progress_bar(
         items, desc="held-out", unit="sample", disable=args.no_progress))

@@ -34,7 +34,7 @@ from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     repeat_help, stage_two_samples, supervisor_samples)
+                                     repeat_help, scene_object_names, stage_two_samples, supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -71,14 +71,11 @@ class ActorData:
         clouds, which are most of the memory (about 2 MB per sample)."""
         train_steps = imitated_steps(split.train, recipe)
         val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
-        train = actor_samples(train_steps, config) if samples else list(train_steps)
+        train = actor_samples(train_steps, config) if samples else list(train_steps)  # steps stand in to count
         if recipe.balance_tasks:
             train = balance_tasks(train, [s.task for s in train_steps])
-        count = len(train)
-        if not samples:
-            return cls(train_steps=train_steps, val_steps=val_steps, train=[], val=[], train_count=count)
-        return cls(train_steps=train_steps, val_steps=val_steps, train=train, val=actor_samples(val_steps, config),
-                   train_count=count)
+        return cls(train_steps=train_steps, val_steps=val_steps, train=train if samples else [],
+                   val=actor_samples(val_steps, config) if samples else [], train_count=len(train))
 
 
 def spread(items: list, n: int) -> list:
@@ -286,7 +283,7 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
     train = repeat_help(train, recipe.supervisor_help_repeats)
     result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress)
     val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
-    names = tuple(sorted({o.name for e in split.validation for o in e.info.scene_objects}))
+    names = scene_object_names(split.validation)
     metrics = {"final_train_loss": sum(result.losses[-20:]) / len(result.losses[-20:]) if result.losses
                else float("nan"), "steps": result.steps, "resumed_from_step": result.resumed_from_step,
                "trainable_parameters": result.trainable_parameters}

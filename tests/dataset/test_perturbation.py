@@ -163,7 +163,7 @@ def test_task_overrides():
     assert find_crucial_keyframes(PICK_AND_PLACE, jar.crucial)  # the crucial rules travel with the config
 
 
-def test_pushes_drive_through_a_scene_object_and_past_it():
+def test_pushes_end_past_a_scene_object_on_the_line_from_the_previous_keyframe():
     objects = [np.array([0.45, -0.10, 0.04]), np.array([0.60, 0.20, 0.0])]
     config = PerturbationConfig(push_probability=0.6)
     sampler = PerturbationSampler(config, np.random.default_rng(0))
