@@ -94,14 +94,33 @@ def move_poses(X: torch.Tensor, R: torch.Tensor, shift: torch.Tensor, cube: Cube
     return moved
 
 
+def nearest_home_half_turn(quat: torch.Tensor) -> torch.Tensor:
+    """(B, 4) xyzw -> each grasp or the same grasp turned half a turn about its approach axis (+Z_EE),
+    whichever is nearer the home grasp: the experts' convention (tasks/grasping.py `closest_yaw`).
+
+    The home grasp points straight down with the TCP's x axis along base +x (a half turn about base
+    x, quaternion (1, 0, 0, 0)), so nearness is |q . home| = |x| against |flipped . home| = |y|:
+    the half turn q * (0, 0, 1, 0) is (y, -x, w, -z).
+    """
+    x, y, z, w = quat.unbind(-1)
+    flipped = torch.stack([y, -x, w, -z], -1)
+    out = torch.where((y.abs() > x.abs())[:, None], flipped, quat)
+    return torch.where(out[:, 3:] < 0, -out, out)
+
+
 def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: torch.Tensor,
                 target_quat: torch.Tensor, cube: Cube, xyz_fraction: float, yaw_deg: float,
-                generator: torch.Generator, tries: int = 10):
+                generator: torch.Generator, tries: int = 10, canonical_half_turn: bool = True):
     """points (B, N, 3), X_BaseEE (B, 4, 4), target_position (B, 3), target_quat (B, 4) xyzw, all base frame.
 
     Returns new tensors (inputs are not modified): points, X_BaseEE, target_position, target_quat.
+    `canonical_half_turn`: the turned target is relabelled as the expert would label the turned scene
+    (`nearest_home_half_turn`); without it a grasp turned across the convention's edge keeps the
+    label 180 degrees from the one the same-looking unturned scene has.
     """
     R, shift = draw_se3(target_position, cube, xyz_fraction, yaw_deg, generator, tries)
     quat = matrix_to_quat(R.to(points) @ quat_to_matrix(target_quat))
+    if canonical_half_turn:
+        quat = nearest_home_half_turn(quat)
     return (move_points(points, R, shift, cube), move_poses(X_BaseEE, R, shift, cube),
             move_points(target_position, R, shift, cube), quat)

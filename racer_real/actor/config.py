@@ -34,6 +34,7 @@ class TrainConfig:
     augment: bool = True  # SE(3) augmentation of cloud, proprioception and target together
     augment_xyz_fraction: float = 0.125  # translation up to +/- this fraction of the bounds (RVT: 0.125)
     augment_yaw_deg: float = 45.0  # rotation about +Z through the bounds centre up to +/- this (RVT: 45)
+    canonical_half_turn: bool = True  # relabel turned grasps by the experts' half-turn convention (augment.py)
     checkpoint_every: int = 500  # steps between checkpoints (one is always written at the end)
     seed: int = 0
 

@@ -72,7 +72,8 @@ def _batch_indices(step: int, n: int, batch: int, dist: _Dist, seed: int) -> lis
 def _augment(batch: ActorBatch, inputs: ActorInputs, config: ActorConfig, gen: torch.Generator) -> ActorBatch:
     t = config.train
     pts, X, pos, quat = se3_augment(batch.points, batch.X_BaseEE, batch.target_position, batch.target_quat,
-                                    inputs.cube, t.augment_xyz_fraction, t.augment_yaw_deg, gen)
+                                    inputs.cube, t.augment_xyz_fraction, t.augment_yaw_deg, gen,
+                                    canonical_half_turn=t.canonical_half_turn)
     return dataclasses.replace(batch, points=pts, X_BaseEE=X, target_position=pos, target_quat=quat)
 
 

@@ -18,7 +18,13 @@ def summarise(records: list[dict]) -> dict:
     changes = defaultdict(lambda: defaultdict(list))
     interventions, motions = defaultdict(int), defaultdict(int)
     reach = defaultdict(lambda: defaultdict(int))  # variant -> the instructor's reach counts, summed
+    help_counts = defaultdict(lambda: defaultdict(int))  # variant -> asked / justified / catastrophic episodes
     for r in records:
+        asked, ruined = r.get("outcome") == "asked_for_help", r.get("catastrophe") is not None
+        counts = help_counts[r["variant"]]
+        counts["asked"] += asked
+        counts["justified"] += asked and ruined
+        counts["catastrophic"] += ruined
         for key, value in (r.get("reach") or {}).items():
             reach[r["variant"]][key] += int(value)
         interventions[r["variant"]] += int(r.get("interventions") or 0)
@@ -48,7 +54,12 @@ def summarise(records: list[dict]) -> dict:
                           # oracle / human: the share of motions that reached the expert keyframe they
                           # were told, on the first try and when asked again after a miss
                           "first_try_reach_rate": _rate(reach[variant], "first_reached", "first_tries"),
-                          "retry_reach_rate": _rate(reach[variant], "retry_reached", "retries")}
+                          "retry_reach_rate": _rate(reach[variant], "retry_reached", "retries"),
+                          # the supervisor's calls for help against the twin's ground truth at the end:
+                          # how many were right (the scene was ruined) and how many ruined scenes got one
+                          "help": dict(help_counts[variant]),
+                          "help_precision": _rate(help_counts[variant], "justified", "asked"),
+                          "help_recall": _rate(help_counts[variant], "justified", "catastrophic")}
         summary[variant] = out
     return summary
 
@@ -60,9 +71,11 @@ def _rate(counts: dict, part: str, whole: str) -> float | None:
 def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
     helped = any(row["average"].get("intervention_rate") is not None for row in summary.values())
     judged = any(row["average"].get("first_try_reach_rate") is not None for row in summary.values())
+    help_seen = any(any((row["average"].get("help") or {}).values()) for row in summary.values())
     header = ("| variant | " + " | ".join(tasks) + " | average | goal change |" + (" interventions |" if helped else "")
-              + (" keyframe reached: first try / after a miss |" if judged else ""))
-    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped + judged)]
+              + (" keyframe reached: first try / after a miss |" if judged else "")
+              + (" asked for help: right / asked (ruined scenes) |" if help_seen else ""))
+    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped + judged + help_seen)]
     for variant, row in summary.items():
         cells = []
         for task in tasks:
@@ -77,6 +90,10 @@ def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
         if judged:
             first, retry = (avg.get("first_try_reach_rate"), avg.get("retry_reach_rate"))
             line += f" {_percent(first)} / {_percent(retry)} |"
+        if help_seen:
+            counts = avg.get("help") or {}
+            line += (f" {counts.get('justified', 0)} / {counts.get('asked', 0)}"
+                     f" ({counts.get('catastrophic', 0)}) |")
         lines.append(line)
     return "\n".join(lines) + "\n"
 

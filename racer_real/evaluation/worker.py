@@ -59,7 +59,12 @@ def _instructor(state: WorkerState, spec: EpisodeSpec, scenario_path: str | None
 
 def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: Path, scenario_path: str | None,
                 timeout_s: float = 60.0) -> dict:
-    """Run one seeded episode of `spec` against the server at `endpoint`; returns its record."""
+    """Run one seeded episode of `spec` against the server at `endpoint`; returns its record.
+
+    The record's `catastrophe` is the twin's ground truth on the final scene (`SceneMonitor`: an
+    object knocked over, off the table or out of reach, a fixture shoved), or None: it tells whether
+    a supervisor that asked for help was right to."""
+    from racer_real.augmentation.catastrophic import SceneMonitor
     from racer_real.contracts import SceneBounds
     from racer_real.runtime.console import ScriptedConsole
     from racer_real.runtime.environment import SimEnvironment
@@ -70,6 +75,7 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     t0 = time.time()
     station = _station(state, spec.task, spec.domain, scenario_path)
     station.reset(seed=spec.seed)
+    monitor = SceneMonitor(station)
     script, new_goal = [], None
     if spec.goal_change:
         change = station.task.goal_change(station.variation, np.random.default_rng(spec.seed))
@@ -85,10 +91,12 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     with EpisodeLog(log_dir, spec.task, env.episode_id) as log:
         result = RobotLoop(env, client, validator, ScriptedConsole(script), log,
                            LoopConfig(max_steps=spec.max_steps), instructor=instructor).run()
+    catastrophe = monitor.check()
     return {**dataclasses.asdict(spec), "key": spec.key, "goal": env.goal, "new_goal": new_goal,
             "success": bool(result.success), "outcome": result.outcome.value, "motions": result.motions,
             "holds": result.holds, "interventions": result.interventions, "message": result.message,
             "reach": instructor.reach_counts() if instructor is not None else None,
+            "catastrophe": catastrophe.to_json() if catastrophe is not None else None,
             "log_folder": result.log_folder, "wall_s": round(time.time() - t0, 2)}
 
 

@@ -29,6 +29,8 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     assert set(result["tasks"]) == {"open_drawer", "pick_and_place_fruit", "push_buttons", "put_item_on_shelf"}
     assert all(t["episodes"] == 1 for t in result["tasks"].values())
     assert sum(t["successes"] for t in result["tasks"].values()) >= 3  # the expert, through the real loop
+    records = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
+    assert all("catastrophe" in r and r["catastrophe"] is None for r in records)  # the expert ruins no scene
     assert "| EXPERT |" in (out / "results.md").read_text()
     assert (out / "results.png").stat().st_size > 5_000 and result["videos"]
     # A rerun finds every episode done and recomputes the same table.
@@ -60,3 +62,24 @@ def test_the_table_says_how_often_the_told_keyframe_is_reached_first_try_and_aft
     table = markdown_table(summary, ("open_drawer",))
     assert "keyframe reached: first try / after a miss" in table
     assert "| 75% / 10% |" in table and "| – / – |" in table
+
+
+def test_calls_for_help_are_scored_against_the_twins_ground_truth():
+    def record(index, outcome, catastrophe):
+        return {"variant": "RACER", "task": "put_item_on_shelf", "seed_group": 0, "index": index,
+                "goal_change": False, "success": outcome == "success", "outcome": outcome, "motions": 4,
+                "interventions": 0, "reach": None, "catastrophe": catastrophe}
+    knocked = {"body": "soup_can", "kind": "knocked_over", "reason": "The soup can was knocked over."}
+    records = [record(0, "asked_for_help", knocked),   # right to ask
+               record(1, "asked_for_help", None),      # a false alarm
+               record(2, "asked_for_help", None),
+               record(3, "step_limit", knocked),       # ruined and never asked
+               record(4, "success", None)]
+    average = summarise(records)["RACER"]["average"]
+    assert average["help"] == {"asked": 3, "justified": 1, "catastrophic": 2}
+    assert round(average["help_precision"], 1) == 33.3 and average["help_recall"] == 50.0
+    table = markdown_table(summarise(records), ("put_item_on_shelf",))
+    assert "asked for help: right / asked (ruined scenes)" in table and "| 1 / 3 (2) |" in table
+    # Runs without any call for help or ruined scene (and records from before the field) keep the old table.
+    quiet = summarise([record(4, "success", None), {**record(5, "step_limit", None), "catastrophe": None}])
+    assert "asked for help" not in markdown_table(quiet, ("put_item_on_shelf",))

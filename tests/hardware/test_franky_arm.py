@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from franky_sim import connected_arm
 
 from racer_real.contracts import MotionStatus, SceneBounds, Waypoint
 from racer_real.errors import ConfigError, DeviceError, NotConnectedError, SafetyLimitError, UnreachableError
@@ -31,7 +32,7 @@ def sim_config(**kw) -> FrankyArmConfig:
 
 @pytest.fixture(scope="module")
 def arm():
-    with FrankyArm(sim_config()) as a:
+    with connected_arm(sim_config()) as a:
         a.move_to_joints(kin.PANDA_Q_HOME)
         a.set_gripper(True)
         yield a

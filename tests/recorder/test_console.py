@@ -73,7 +73,9 @@ class PipeKeys:
 @pytest.fixture
 def devices():
     from racer_real.hardware import kinematics as kin
-    from racer_real.hardware.franky_arm import FrankyArm, FrankyArmConfig
+    from franky_sim import connected_arm
+
+    from racer_real.hardware.franky_arm import FrankyArmConfig
     from racer_real.hardware.realsense_camera import RealSenseCamera
     from racer_real.hardware.recording import SoftwareRGBD
 
@@ -86,8 +88,8 @@ def devices():
             device.inject(np.full((48, 64, 3), 128, np.uint8), np.full((48, 64), 1.0, np.float32))
             time.sleep(1 / 30)
 
-    arm = FrankyArm(FrankyArmConfig(robot_ip=SIM, ignore_realtime=True, relative_dynamics_factor=0.3))
-    with arm, RealSenseCamera.from_software(device) as camera:
+    config = FrankyArmConfig(robot_ip=SIM, ignore_realtime=True, relative_dynamics_factor=0.3)
+    with connected_arm(config) as arm, RealSenseCamera.from_software(device) as camera:
         feeder = threading.Thread(target=feed, daemon=True)
         feeder.start()
         arm.move_to_joints(kin.PANDA_Q_HOME)
