@@ -41,6 +41,16 @@ def mean_rotation(reference_xyzw: np.ndarray, others_xyzw: np.ndarray) -> Rotati
     return Rotation.from_quat(np.concatenate([ref.as_quat()[None], aligned])).mean()
 
 
+def least_turn(quat_xyzw, R_current: np.ndarray) -> np.ndarray:
+    """The grasp `quat_xyzw` or its half turn about the approach axis, whichever turns the wrist less
+    from the current orientation `R_current` (3, 3): the same grasp for a parallel gripper, and the
+    one that keeps a held object from a needless 180-degree swing (which the safety check refuses)."""
+    q = Rotation.from_quat(quat_xyzw)
+    current = Rotation.from_matrix(R_current)
+    flipped = q * _HALF_TURN
+    return (flipped if (current.inv() * flipped).magnitude() < (current.inv() * q).magnitude() else q).as_quat()
+
+
 def _request_seed(X_BaseEE: torch.Tensor, text: str) -> int:
     return zlib.crc32(X_BaseEE.numpy().tobytes() + text.encode())
 
@@ -51,15 +61,18 @@ class ActorPolicy:
 
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
                  device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
-                 augmentations: int = 1):
+                 augmentations: int = 1, least_turn: bool = False):
         """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
-        (median position, mean rotation); gripper and collision stay the plain answer's."""
+        (median position, mean rotation); gripper and collision stay the plain answer's.
+        `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
+        is nearer the arm's current orientation (`least_turn`); off, the model's own answer."""
         if (config.stage_two is None) != (stage_two is None):
             raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
         if augmentations < 1:
             raise ConfigError(f"augmentations must be >= 1 (1 = none), got {augmentations}")
         self.augmentations = augmentations
+        self.least_turn = least_turn
         self.config = config
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
@@ -70,7 +83,8 @@ class ActorPolicy:
     @classmethod
     def from_checkpoint(cls, directory: str | Path, device: str | torch.device = "cpu",
                         language: LanguageEncoder | None = None,
-                        language_cache_dir: str | Path | None = None, augmentations: int = 1) -> "ActorPolicy":
+                        language_cache_dir: str | Path | None = None, augmentations: int = 1,
+                        least_turn: bool = False) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
         stage_two = None
         if config.stage_two is not None:
@@ -80,7 +94,7 @@ class ActorPolicy:
                                   f"{Path(directory) / CONFIG} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
-        return cls(config, model, language, device, stage_two, augmentations)
+        return cls(config, model, language, device, stage_two, augmentations, least_turn)
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -103,9 +117,12 @@ class ActorPolicy:
         waypoints = decode_waypoints(outputs, self.inputs.view_matrices, self.inputs.cube)
         if self.augmentations > 1:
             waypoints = self._augmented(batch, waypoints)
-        if self.stage_two is None:
-            return waypoints
-        return self._refine(observations, goals, instructions, waypoints)
+        if self.stage_two is not None:
+            waypoints = self._refine(observations, goals, instructions, waypoints)
+        if self.least_turn:
+            waypoints = [dataclasses.replace(w, quat_xyzw=least_turn(w.quat_xyzw, o.X_BaseEE[:3, :3]))
+                         for w, o in zip(waypoints, observations)]
+        return waypoints
 
     def _augmented(self, batch: ActorBatch, plain: list[Waypoint]) -> list[Waypoint]:
         """Test-time augmentation: K - 1 augmented copies of each request in one pass, combined with

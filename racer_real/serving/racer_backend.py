@@ -13,6 +13,7 @@ the instruction, as it did in training (`instruction_field: none`).
     supervisor: supervisor  # "" for an actor-only checkpoint
     device: auto            # auto = cuda when available
     actor_augmentations: 1  # > 1: test-time augmentation of the actor (ActorPolicy), that many passes
+    actor_least_turn: false # true: each rotation or its half turn, whichever turns the wrist less
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ class RacerBackendConfig:
     camera_width_px: int = 848  # what the server accepts (the D455's depth mode)
     camera_height_px: int = 480
     actor_augmentations: int = 1  # ActorPolicy's test-time augmentation: 1 = the plain answer only
+    actor_least_turn: bool = False  # ActorPolicy's least_turn: the half turn nearer the arm's orientation
 
     def __post_init__(self):
         if self.actor_augmentations < 1:
@@ -73,7 +75,8 @@ class RacerBackend(PolicyBackend):
 
         root = Path(checkpoint_dir)
         device = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
-        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device, augmentations=config.actor_augmentations)
+        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device, augmentations=config.actor_augmentations,
+                                            least_turn=config.actor_least_turn)
         supervisor = None
         if config.supervisor:
             supervisor = Supervisor.from_pretrained(root / config.supervisor)

@@ -11,7 +11,7 @@ from racer_real.actor.data import collate, sample_from_observation, samples_from
 from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.model import MultiViewTransformer
-from racer_real.actor.policy import mean_rotation
+from racer_real.actor.policy import least_turn, mean_rotation
 from racer_real.contracts import Policy, Waypoint
 from racer_real.dataset.schema import Episode, EpisodeInfo, Instructions, Step, TransitionType
 from racer_real.errors import ConfigError, DatasetError
@@ -144,3 +144,30 @@ def test_test_time_augmentation_is_per_request_and_deterministic(ci_config, mini
     assert ci_config.bounds.contains(one.position, margin_m=0.25)
     with pytest.raises(ConfigError, match="augmentations"):
         ActorPolicy(ci_config, model, minilm, augmentations=0)
+
+
+def test_least_turn_answers_the_half_turn_that_moves_the_wrist_less(ci_config, minilm):
+    current = Rotation.from_euler("xyz", [180, 0, 80], degrees=True)
+    far = current * Rotation.from_euler("z", 170, degrees=True)  # the same grasp as 10 degrees the other way
+    chosen = Rotation.from_quat(least_turn(far.as_quat(), current.as_matrix()))
+    assert abs((current.inv() * chosen).magnitude() - np.radians(10)) < 1e-9
+    assert (chosen.inv() * far * Rotation.from_euler("z", 180, degrees=True)).magnitude() < 1e-9
+    near = current * Rotation.from_euler("z", 30, degrees=True)
+    kept = Rotation.from_quat(least_turn(near.as_quat(), current.as_matrix()))
+    assert (kept.inv() * near).magnitude() < 1e-9  # already the nearer one: left as it is
+    # Through the policy: the answer is the model's or its half turn, whichever is nearer the arm.
+    torch.manual_seed(0)
+    model = MultiViewTransformer(ci_config, minilm.dim)
+    plain, turned = ActorPolicy(ci_config, model, minilm), ActorPolicy(ci_config, model, minilm, least_turn=True)
+    for yaw in (0, 90, 180, 270):
+        obs = synthetic_observation((0.6, 0.1), (0.4, -0.2))
+        X = obs.X_BaseEE.copy()
+        X[:3, :3] = Rotation.from_euler("xyz", [180, 0, yaw], degrees=True).as_matrix()
+        obs = dataclasses.replace(obs, X_BaseEE=X)
+        a = plain.predict(obs, "touch the red cube", "move above the red cube")
+        b = turned.predict(obs, "touch the red cube", "move above the red cube")
+        arm = Rotation.from_matrix(X[:3, :3])
+        qa, qb = Rotation.from_quat(a.quat_xyzw), Rotation.from_quat(b.quat_xyzw)
+        assert np.allclose(a.position, b.position)
+        assert min((qb.inv() * qa).magnitude(), (qb.inv() * qa * Rotation.from_euler("z", 180, degrees=True)).magnitude()) < 1e-6
+        assert (arm.inv() * qb).magnitude() <= (arm.inv() * qa).magnitude() + 1e-9
