@@ -326,3 +326,10 @@ def rotation_angle_deg(q1_xyzw: np.ndarray, q2_xyzw: np.ndarray) -> float:
     """Angle of the relative rotation between two unit quaternions, degrees."""
     d = abs(float(np.dot(q1_xyzw, q2_xyzw)))
     return math.degrees(2.0 * math.acos(min(1.0, d)))
+
+
+def grasp_angle_deg(q1_xyzw: np.ndarray, q2_xyzw: np.ndarray) -> float:
+    """`rotation_angle_deg` up to the parallel gripper's half turn about its approach axis (+Z_EE):
+    two grasps that differ only by it are the same grasp. The half turn q * (0, 0, 1, 0) is (y, -x, w, -z)."""
+    x, y, z, w = np.asarray(q2_xyzw, dtype=float)
+    return min(rotation_angle_deg(q1_xyzw, q2_xyzw), rotation_angle_deg(q1_xyzw, np.array([y, -x, w, -z])))

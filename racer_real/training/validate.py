@@ -12,7 +12,7 @@ from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder
 from racer_real.actor.losses import actor_loss
 from racer_real.contracts import Waypoint
-from racer_real.dataset.schema import rotation_angle_deg
+from racer_real.dataset.schema import grasp_angle_deg
 
 _BATCH = 8
 
@@ -20,7 +20,8 @@ _BATCH = 8
 @torch.no_grad()
 def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: LanguageEncoder,
                    samples: list[ActorSample], device: str = "cpu") -> dict:
-    """Mean loss (no augmentation), translation error, rotation error and gripper accuracy."""
+    """Mean loss (no augmentation), translation error, rotation error (up to the gripper's half
+    turn, as the reach check judges it) and gripper accuracy."""
     inputs = ActorInputs(config, encoder)
     was_training = model.training
     model.eval()
@@ -52,7 +53,7 @@ def validate_policy(policy, steps) -> dict:
 
 def _waypoint_metrics(predicted: list[Waypoint], targets: list[Waypoint]) -> dict:
     trans_m = [float(np.linalg.norm(np.asarray(w.position) - np.asarray(t.position))) for w, t in zip(predicted, targets)]
-    rot_deg = [rotation_angle_deg(np.asarray(w.quat_xyzw), np.asarray(t.quat_xyzw)) for w, t in zip(predicted, targets)]
+    rot_deg = [grasp_angle_deg(np.asarray(w.quat_xyzw), np.asarray(t.quat_xyzw)) for w, t in zip(predicted, targets)]
     return {"translation_error_m": float(np.mean(trans_m)),
             "translation_within_2cm": float(np.mean(np.asarray(trans_m) < 0.02)),
             "rotation_error_deg": float(np.mean(rot_deg)),

@@ -95,3 +95,17 @@ def test_augmented_targets_follow_the_half_turn_convention():
                             Cube(SceneBounds()), 0.125, 45.0, torch.Generator().manual_seed(0))
     assert torch.equal(plain[0], canonical[0]) and torch.equal(plain[2], canonical[2])
     assert torch.allclose(canonical[3], nearest_home_half_turn(plain[3]))
+
+
+def test_grasp_angle_counts_the_half_turn_as_the_same_grasp():
+    from scipy.spatial.transform import Rotation
+
+    from racer_real.dataset.schema import grasp_angle_deg, rotation_angle_deg
+
+    grasp = Rotation.from_euler("xyz", [180, 0, 30], degrees=True)
+    for turn, expected in ((0, 0.0), (10, 10.0), (170, 10.0), (180, 0.0), (-95, 85.0)):
+        other = grasp * Rotation.from_euler("z", turn, degrees=True)
+        assert abs(grasp_angle_deg(grasp.as_quat(), other.as_quat()) - expected) < 1e-6
+    tilted = grasp * Rotation.from_euler("x", 20, degrees=True)  # not about the approach axis: no symmetry
+    assert abs(grasp_angle_deg(grasp.as_quat(), tilted.as_quat())
+               - rotation_angle_deg(grasp.as_quat(), tilted.as_quat())) < 1e-6
