@@ -29,15 +29,21 @@ _NO_TARGET = Waypoint(position=(0.0, 0.0, 0.0), quat_xyzw=(0.0, 0.0, 0.0, 1.0), 
 _HALF_TURN = Rotation.from_euler("z", 180, degrees=True)  # about the gripper's approach axis: same grasp
 
 
+def nearer_half_turn(reference: Rotation, rotations: Rotation) -> Rotation:
+    """Each of `rotations` as it is or turned half a turn about its approach axis, whichever is
+    nearer `reference`: a parallel gripper grasps the same either way."""
+    flipped = rotations * _HALF_TURN
+    nearer = (reference.inv() * flipped).magnitude() < (reference.inv() * rotations).magnitude()
+    return Rotation.from_quat(np.where(np.atleast_1d(nearer)[:, None], np.atleast_2d(flipped.as_quat()),
+                                       np.atleast_2d(rotations.as_quat())))
+
+
 def mean_rotation(reference_xyzw: np.ndarray, others_xyzw: np.ndarray) -> Rotation:
     """The mean of `reference` and `others` (K, 4), each other first turned by the gripper's half turn
     when that brings it nearer the reference (a parallel gripper cannot tell the two apart, so the
     predictions may split between them; their plain mean would be neither)."""
     ref = Rotation.from_quat(reference_xyzw)
-    others = Rotation.from_quat(others_xyzw)
-    flipped = others * _HALF_TURN
-    nearer = (ref.inv() * flipped).magnitude() < (ref.inv() * others).magnitude()
-    aligned = np.where(nearer[:, None], flipped.as_quat(), others.as_quat())
+    aligned = nearer_half_turn(ref, Rotation.from_quat(others_xyzw)).as_quat()
     return Rotation.from_quat(np.concatenate([ref.as_quat()[None], aligned])).mean()
 
 
@@ -45,10 +51,7 @@ def least_turn(quat_xyzw, R_current: np.ndarray) -> np.ndarray:
     """The grasp `quat_xyzw` or its half turn about the approach axis, whichever turns the wrist less
     from the current orientation `R_current` (3, 3): the same grasp for a parallel gripper, and the
     one that keeps a held object from a needless 180-degree swing (which the safety check refuses)."""
-    q = Rotation.from_quat(quat_xyzw)
-    current = Rotation.from_matrix(R_current)
-    flipped = q * _HALF_TURN
-    return (flipped if (current.inv() * flipped).magnitude() < (current.inv() * q).magnitude() else q).as_quat()
+    return nearer_half_turn(Rotation.from_matrix(R_current), Rotation.from_quat(quat_xyzw)).as_quat()[0]
 
 
 def _request_seed(X_BaseEE: torch.Tensor, text: str) -> int:
@@ -66,7 +69,7 @@ class ActorPolicy:
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
         (median position, mean rotation); gripper and collision stay the plain answer's.
         `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
-        is nearer the arm's current orientation (`least_turn`); off, the model's own answer."""
+        is nearer the arm's current orientation; off, the model's own answer."""
         if (config.stage_two is None) != (stage_two is None):
             raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
         if augmentations < 1:

@@ -75,7 +75,8 @@ class RacerBackend(PolicyBackend):
 
         root = Path(checkpoint_dir)
         device = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
-        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device, augmentations=config.actor_augmentations,
+        actor = ActorPolicy.from_checkpoint(root / config.actor, device=device,
+                                            augmentations=config.actor_augmentations,
                                             least_turn=config.actor_least_turn)
         supervisor = None
         if config.supervisor:

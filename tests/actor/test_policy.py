@@ -169,5 +169,6 @@ def test_least_turn_answers_the_half_turn_that_moves_the_wrist_less(ci_config, m
         arm = Rotation.from_matrix(X[:3, :3])
         qa, qb = Rotation.from_quat(a.quat_xyzw), Rotation.from_quat(b.quat_xyzw)
         assert np.allclose(a.position, b.position)
-        assert min((qb.inv() * qa).magnitude(), (qb.inv() * qa * Rotation.from_euler("z", 180, degrees=True)).magnitude()) < 1e-6
+        half = Rotation.from_euler("z", 180, degrees=True)
+        assert min((qb.inv() * qa).magnitude(), (qb.inv() * qa * half).magnitude()) < 1e-6
         assert (arm.inv() * qb).magnitude() <= (arm.inv() * qa).magnitude() + 1e-9
