@@ -52,8 +52,9 @@ def augment_episode(station: "DrakeStation", episode: Episode, out: EpisodeStore
     keyframes = episode.keyframes()
     objects = [np.asarray(o.position, dtype=float) for o in episode.info.scene_objects]  # push targets
     variation = reset_variation(station, episode)
-    summary = {"episode": episode.episode_id, "task": episode.task, "tried": 0, "kept": 0, "catastrophic": 0,
-               "written": [], "by_outcome": {o.value: 0 for o in Outcome}, "keyframes": [], "unperturbable": []}
+    summary = {"episode": episode.episode_id, "task": episode.task, "source_seed": episode.info.seed, "tried": 0,
+               "kept": 0, "catastrophic": 0, "written": [], "by_outcome": {o.value: 0 for o in Outcome},
+               "keyframes": [], "unperturbable": []}
     for crucial in sampler.crucial_keyframes(keyframes):
         kept = catastrophic = 0
         for k in range(p.candidates_per_keyframe):

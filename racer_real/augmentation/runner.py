@@ -1,10 +1,16 @@
 """`augment` over a whole store: worker processes (one station per task in each), resumable.
 
 The main process lists the work, hands source episodes to `workers` processes through a queue
-and keeps `OUT/augment_done.json` (source -> counts), rewritten atomically after each source, so
-a killed run resumes where it stopped. A source that was interrupted mid-way is redone with
-the same random stream; its candidates already in OUT (by `meta.augmentation.key`) are not
+and keeps `OUT/augment_done.json` (source episode id -> counts), rewritten atomically after each
+source, so a killed run resumes where it stopped. A source that was interrupted mid-way is redone
+with the same random stream; its candidates already in OUT (by `meta.augmentation.key`) are not
 written twice. Real episodes are checked and labelled in the main process (no rollouts).
+
+`OUT/augment_run.json` holds what the random streams depend on (config, seed, scenario, camera
+pose): a rerun with other settings into the same OUT is refused rather than skipping sources
+that were done differently. Sources are known by episode id and the seed and task they were
+recorded with, not by path, so a moved source store still resumes; another store's episode of
+the same id is refused.
 """
 
 from __future__ import annotations
@@ -16,17 +22,19 @@ import multiprocessing as mp
 import os
 import queue
 import time
+from pathlib import Path
 
 from racer_real.augmentation.config import AugmentConfig
 from racer_real.augmentation.episode import META_KEY, augment_episode, is_expert_demo
 from racer_real.augmentation.real import check_and_label
 from racer_real.cli import progress_bar
-from racer_real.config import atomic_write_text
+from racer_real.config import atomic_write_text, to_plain
 from racer_real.dataset import EpisodeStore
+from racer_real.errors import ConfigError
 
 logger = logging.getLogger(__name__)
 
-DONE_FILE = "augment_done.json"
+DONE_FILE, RUN_FILE = "augment_done.json", "augment_run.json"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -41,13 +49,44 @@ class RunSettings:
     camera_pose: tuple[float, ...] | None = None
 
 
-def _source_key(source: EpisodeStore, episode_id: str) -> str:
-    return f"{source.root.resolve()}::{episode_id}"
+def _run_identity(settings: RunSettings) -> dict:
+    """What the rollouts' random streams and scenes depend on, as JSON reads it back."""
+    return json.loads(json.dumps({"config": to_plain(settings.config), "seed": settings.seed,
+                                  "scenario": settings.scenario, "camera_pose": settings.camera_pose}))
+
+
+def _check_run(out: EpisodeStore, settings: RunSettings) -> None:
+    """Refuse to resume `out` with settings other than those it was augmented with."""
+    path, identity = out.root / RUN_FILE, _run_identity(settings)
+    if path.is_file():
+        previous = json.loads(path.read_text())
+        changed = [k for k in identity if previous.get(k) != identity[k]]
+        if changed:
+            raise ConfigError(f"{out.root} was augmented with another {' and '.join(changed)} ({RUN_FILE}); "
+                              "augment into a new --out, or rerun with the settings it was made with")
+    else:
+        atomic_write_text(path, json.dumps({**identity, "source": str(Path(settings.source).resolve())}, indent=1))
 
 
 def _load_done(out: EpisodeStore) -> dict:
+    """Source episode id -> its summary (records of earlier versions were keyed `PATH::ID`)."""
     path = out.root / DONE_FILE
-    return json.loads(path.read_text()) if path.is_file() else {}
+    done = json.loads(path.read_text()) if path.is_file() else {}
+    return {key.rsplit("::", 1)[-1]: summary for key, summary in done.items()}
+
+
+def _is_done(done: dict, episode) -> bool:
+    """`episode` is among the sources done; an episode of the same id that is not the one done
+    (another task or seed: another store's) is an error, not a skip."""
+    summary = done.get(episode.episode_id)
+    if summary is None:
+        return False
+    if summary.get("task", episode.task) != episode.task or summary.get("source_seed", episode.info.seed) \
+            != episode.info.seed:
+        raise ConfigError(f"{episode.episode_id} of this store is not the {episode.episode_id} already augmented "
+                          f"into OUT (task {summary.get('task')}, seed {summary.get('source_seed')}): augment "
+                          "another store into a new --out and merge the two with `python -m racer_real.dataset merge`")
+    return True
 
 
 def _existing_keys(out: EpisodeStore) -> dict[str, set[str]]:
@@ -95,12 +134,13 @@ def _worker(settings: RunSettings, jobs, results, parent_pid: int) -> None:
 
 def augment_store(settings: RunSettings, workers: int, limit: int | None = None, progress: bool = True) -> dict:
     source, out = EpisodeStore(settings.source), EpisodeStore(settings.out, create=True)
+    _check_run(out, settings)
     done = _load_done(out)
     existing = _existing_keys(out)
     real, jobs, skipped = [], [], 0
     for episode_id in source.episode_ids():
         episode = source.load(episode_id)
-        if _source_key(source, episode_id) in done:
+        if _is_done(done, episode):
             skipped += 1
         elif episode.info.domain.value == "real":
             real.append(episode_id)
@@ -111,12 +151,13 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
     summaries, errors = [], []
 
     def record(summary: dict) -> None:
-        done[_source_key(source, summary["episode"])] = summary
+        done[summary["episode"]] = summary
         atomic_write_text(out.root / DONE_FILE, json.dumps(done, indent=1))
 
     for episode_id in real:
         summary = check_and_label(source, episode_id)
-        summary["task"] = source.load(episode_id).task
+        info = source.load(episode_id).info
+        summary.update(task=info.task, source_seed=info.seed)
         if summary["ok"]:
             summaries.append(summary)
             record({**summary, "domain": "real"})

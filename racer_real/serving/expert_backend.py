@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from racer_real.config import load_dataclass, to_plain
-from racer_real.contracts import Observation, Waypoint
+from racer_real.contracts import Observation, Waypoint, matrix_to_quat_xyzw
+from racer_real.dataset.schema import grasp_angle_deg
 from racer_real.errors import ConfigError
-from racer_real.runtime.safety import rotation_between_deg
 from racer_real.serving.backend import PolicyBackend
 from racer_real.serving.protocol import ACTION_CONVENTION, StepReply, StepRequest
 
@@ -61,15 +61,6 @@ def variation_for_goal(task, text: str):
     text = text.lower()
     found = [v for v in task.variations() if v.goal.lower() in text]
     return max(found, key=lambda v: len(v.goal)) if found else None
-
-
-#: A half turn about the TCP's approach axis (+Z_EE): the parallel gripper looks and grasps the same.
-_HALF_TURN_ABOUT_APPROACH = np.diag([-1.0, -1.0, 1.0])
-
-
-def _gripper_rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Angle between two gripper orientations, up to the gripper's half-turn symmetry."""
-    return min(rotation_between_deg(R_a, R_b), rotation_between_deg(R_a, R_b @ _HALF_TURN_ABOUT_APPROACH))
 
 
 @dataclasses.dataclass
@@ -170,7 +161,8 @@ class ScriptedExpertBackend(PolicyBackend):
         X = obs.X_BaseEE
         return bool(obs.gripper_open == waypoint.gripper_open
                     and np.linalg.norm(X[:3, 3] - waypoint.position) <= self.config.reach_tolerance_m
-                    and _gripper_rotation_deg(X[:3, :3], waypoint.pose()[:3, :3]) <= self.config.reach_tolerance_deg)
+                    and grasp_angle_deg(matrix_to_quat_xyzw(X[:3, :3]), waypoint.quat_xyzw)
+                    <= self.config.reach_tolerance_deg)
 
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never

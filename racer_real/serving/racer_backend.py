@@ -13,7 +13,8 @@ the instruction, as it did in training (`instruction_field: none`).
     supervisor: supervisor  # "" for an actor-only checkpoint
     device: auto            # auto = cuda when available
     actor_augmentations: 1  # > 1: test-time augmentation of the actor (ActorPolicy), that many passes
-    actor_least_turn: false # true: each rotation or its half turn, whichever turns the wrist less
+    actor_least_turn: true  # each rotation or its half turn, whichever turns the wrist less (train writes
+                            # true for actors trained on half-turn labels; absent: false, the plain answer)
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@ single point contacts that let grasped objects spin.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import logging
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -100,6 +102,23 @@ def _box_pad(link: ET.Element, y_sign: float) -> None:
     props = ET.SubElement(collision, "drake:proximity_properties")
     ET.SubElement(props, "drake:mu_dynamic", value=str(PAD_FRICTION))
     ET.SubElement(props, "drake:mu_static", value=str(PAD_FRICTION))
+
+
+def _not_a_missing_material(record: logging.LogRecord) -> bool:
+    return "Material file [" not in record.getMessage()
+
+
+@contextlib.contextmanager
+def missing_materials_unlogged():
+    """While the renderer takes in the Panda: two of pybullet_data's meshes (link0.obj, link7.stl.obj)
+    name .mtl files it does not ship, and Drake warns about each in four lines per station built, a
+    page of noise in every command; they render in the default material, as intended."""
+    drake = logging.getLogger("drake")
+    drake.addFilter(_not_a_missing_material)
+    try:
+        yield
+    finally:
+        drake.removeFilter(_not_a_missing_material)
 
 
 def panda_urdf_text(dynamics: PandaDynamics, with_arm_collision: bool = True) -> str:

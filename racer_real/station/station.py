@@ -36,6 +36,7 @@ from racer_real.station.panda import (
     FLANGE_BODY,
     PandaDynamics,
     X_FlangeEE,
+    missing_materials_unlogged,
     panda_urdf_text,
 )
 from racer_real.station.scenario import Scenario
@@ -123,7 +124,8 @@ class DrakeStation:
         from racer_real.station.sim_camera import RENDERER, add_rgbd_sensor
 
         # Recolours the scene and adds the renderer with the domain's lights (identity for "sim").
-        self.domain = apply_domain(scenario.domain, self.plant, self.scene_graph, RENDERER, "table_visual")
+        with missing_materials_unlogged():  # (Drake reads the meshes' materials for the renderer here)
+            self.domain = apply_domain(scenario.domain, self.plant, self.scene_graph, RENDERER, "table_visual")
         self.rgbd_sensor = add_rgbd_sensor(builder, self.scene_graph, scenario.camera)
         self.meshcat = None
         if scenario.meshcat:

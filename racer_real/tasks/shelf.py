@@ -40,6 +40,7 @@ ITEM_HEIGHT_M = 0.08
 GRASP_BELOW_TOP_M = 0.015  # TCP depth below the item's top when grasped
 PLACE_GAP_M = 0.006  # the item is released this far above the level
 CARRY_CLEAR_M = 0.05  # the carried item's bottom passes this far above the top level
+UPRIGHT_TOLERANCE_DEG = 30.0  # a placed item must stand: its axis within this of the vertical
 
 
 def _body(item: str) -> str:
@@ -110,8 +111,12 @@ class PutItemOnShelf(Task):
         item, level = variation.target
         body = station.plant.GetBodyByName(_body(item))
         v = station.plant.EvalBodySpatialVelocityInWorld(station.plant_context, body).translational()
-        return self.level_of(station, item) == level and np.linalg.norm(v) < 0.02 and \
-            station.arm.get_state().gripper_open
+        return self.level_of(station, item) == level and self.upright(station, item) and \
+            np.linalg.norm(v) < 0.02 and station.arm.get_state().gripper_open
+
+    def upright(self, station, item: str) -> bool:
+        """Standing, not lying on its side: a tipped-over item on the right level is no success."""
+        return station.body_pose(_body(item))[2, 2] > np.cos(np.radians(UPRIGHT_TOLERANCE_DEG))
 
     def _holding(self, station, item: str) -> bool:
         state = station.arm.get_state()

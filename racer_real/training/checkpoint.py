@@ -60,9 +60,11 @@ class RacerCheckpoint:
         path = self.root / CARD_JSON
         return json.loads(path.read_text()) if path.is_file() else {}
 
-    def write_backend(self, device: str = "auto") -> None:
+    def write_backend(self, device: str = "auto", least_turn: bool = False) -> None:
+        """`least_turn`: the actor learnt the experts' half-turn labels (train.canonical_half_turn),
+        which can sit half a turn from the arm's orientation: serve the nearer of the pair."""
         data = {"kind": "racer", "actor": ACTOR_DIR, "supervisor": SUPERVISOR_DIR if self.has_supervisor else "",
-                "device": device}
+                "device": device, "actor_least_turn": least_turn}
         atomic_write_text(self.root / BACKEND_FILE, "# Serve with: python -m racer_real.serve --checkpoint "
                           f"{self.root}\n" + yaml.safe_dump(data, sort_keys=False))
 

@@ -175,7 +175,7 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                 "actor_steps": {"start": actor["start"], "stop": actor["step"], "total": actor_config.total_steps}}
         if _rank() == 0:
             if finished:
-                out.write_backend()
+                out.write_backend(least_turn=actor_config.train.canonical_half_turn)
             out.write_card(card)
     return TrainingReport(out_dir=out.root, mode=mode, actor_start_step=actor["start"], actor_step=actor["step"],
                           actor_total_steps=actor_config.total_steps, finished=finished, card=card)

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 from racer_real import augment
+from racer_real.augmentation.runner import DONE_FILE, _is_done, _load_done
 from racer_real.dataset import EpisodeStore, validate_episode
+from racer_real.errors import ConfigError
 
 
 @pytest.mark.slow
@@ -31,6 +33,36 @@ def test_augment_store_is_parallel_valid_and_resumable(fruit_demo, tmp_path):
         assert episode.info.meta["augmentation"]["outcome"] in ("success", "catastrophic")
     assert augment.main(args) == 0  # a rerun finds the source done and writes nothing
     assert json.loads(out.read_text())["skipped_done"] == 1 and len(store) == len(summary["written"])
+    moved = source.root.parent / "moved"
+    source.root.rename(moved)
+    try:  # sources are known by id, task and seed, not by path: a moved store still resumes
+        assert augment.main([str(moved)] + args[1:]) == 0
+        assert json.loads(out.read_text())["skipped_done"] == 1 and len(store) == len(summary["written"])
+    finally:
+        moved.rename(source.root)
+
+
+def test_augment_refuses_to_resume_with_other_settings(fruit_demo, tmp_path, capsys):
+    source, _ = fruit_demo
+    args = [str(source.root), "--out", str(tmp_path / "aug"), "--limit", "0", "--keep", "1", "--no-progress"]
+    assert augment.main(args + ["--candidates", "1"]) == 0
+    assert augment.main(args + ["--candidates", "1"]) == 0  # the same settings resume
+    capsys.readouterr()
+    assert augment.main(args + ["--candidates", "2"]) == 2
+    assert "augmented with another config" in capsys.readouterr().err
+    assert augment.main(args + ["--candidates", "1", "--seed", "3"]) == 2
+    assert "another seed" in capsys.readouterr().err
+
+
+def test_a_done_source_is_known_by_id_task_and_seed(fruit_demo, tmp_path):
+    _, demo = fruit_demo
+    record = {"episode": demo.episode_id, "task": demo.task, "source_seed": demo.info.seed}
+    assert not _is_done({}, demo) and _is_done({demo.episode_id: record}, demo)
+    out = EpisodeStore(tmp_path / "aug", create=True)
+    (out.root / DONE_FILE).write_text(json.dumps({f"/old/path::{demo.episode_id}": record}))  # an earlier version's
+    assert _is_done(_load_done(out), demo)
+    with pytest.raises(ConfigError, match="not the"):  # the same id in another store
+        _is_done({demo.episode_id: {**record, "source_seed": demo.info.seed + 1}}, demo)
 
 
 def _state_and_parent(pid: int) -> tuple[str, int] | None:

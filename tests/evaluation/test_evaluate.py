@@ -83,3 +83,21 @@ def test_calls_for_help_are_scored_against_the_twins_ground_truth():
     # Runs without any call for help or ruined scene (and records from before the field) keep the old table.
     quiet = summarise([record(4, "success", None), {**record(5, "step_limit", None), "catastrophe": None}])
     assert "asked for help" not in markdown_table(quiet, ("put_item_on_shelf",))
+
+
+def test_a_backend_that_drives_through_the_scene_is_caught_ruining_it(tmp_path):
+    """The catastrophe field in the closed loop: a fixed waypoint low over the shelf task's right-hand
+    item, collision checks off, knocks things over in some of three seeded episodes."""
+    checkpoint = tmp_path / "push"
+    checkpoint.mkdir()
+    (checkpoint / "backend.yaml").write_text("kind: fixed_waypoint\nwaypoint: [0.48, 0.28, 0.03, 1, 0, 0, 0, 0, 1]\n")
+    out, result_json = tmp_path / "eval", tmp_path / "eval.json"
+    assert main(["--checkpoint", f"PUSH={checkpoint}", "--task", "put_item_on_shelf", "--episodes", "3",
+                 "--goal-change-fraction", "0", "--out", str(out), "--json", str(result_json), "--videos", "0",
+                 "--workers", "1"]) == 0
+    records = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
+    ruined = [r["catastrophe"] for r in records if r["catastrophe"]]
+    assert ruined and all(c["kind"] in ("knocked_over", "out_of_place", "off_table", "out_of_reach") for c in ruined)
+    help_counts = json.loads(result_json.read_text())["variants"]["PUSH"]["average"]["help"]
+    assert help_counts == {"asked": 0, "justified": 0, "catastrophic": len(ruined)}
+    assert f"| 0 / 0 ({len(ruined)}) |" in (out / "results.md").read_text()

@@ -31,3 +31,14 @@ def test_pd_holds_the_home_pose(empty_station):
     q0 = station.arm_q()
     station.advance(1.0)
     np.testing.assert_allclose(station.arm_q(), q0, atol=1e-3)
+
+
+def test_building_a_station_logs_no_missing_material_noise(caplog):
+    import logging
+
+    from racer_real.station import DrakeStation, load_scenario
+
+    with caplog.at_level(logging.WARNING, logger="drake"):
+        DrakeStation(load_scenario(), task="open_drawer", seed=0)
+    assert not [r for r in caplog.records if "Material file" in r.getMessage()]
+    assert not logging.getLogger("drake").filters  # the filter is gone again: other warnings still show

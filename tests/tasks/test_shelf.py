@@ -32,6 +32,16 @@ def test_expert_puts_the_item_on_the_named_level(station):
     assert station.task.level_of(station, "soup can") is None  # the other item was left alone
     assert not station.task.success(station, _variation(station, ("juice box", "middle")))
 
+    # Knocked over where it stands, it is still over the top level but no longer a success.
+    X = station.body_pose("juice_box")
+    lying = X.copy()
+    lying[:3, :3] = X[:3, :3] @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    lying[2, 3] = X[2, 3] - 0.015  # its 5 cm side down instead of its 8 cm height
+    station.set_body_pose("juice_box", lying)
+    station.advance(0.3)
+    assert station.task.level_of(station, "juice box") == "top" and not station.task.upright(station, "juice box")
+    assert not station.task_success()
+
 
 def test_goal_change_after_the_grasp_goes_to_the_new_level(station):
     station.reset(seed=2, variation=_variation(station, ("soup can", "bottom")).index)
