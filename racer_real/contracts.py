@@ -69,6 +69,12 @@ def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     return -q if q[3] < 0 else q
 
 
+def rotation_between_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """The angle of the rotation between two orientation matrices, degrees in [0, 180]."""
+    cos = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
 def pose_matrix(position: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
     X = np.eye(4)
     X[:3, :3] = quat_xyzw_to_matrix(quat_xyzw)

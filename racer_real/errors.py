@@ -25,6 +25,10 @@ class DeviceError(RacerError):
     """A camera or arm reported a failure (unreachable, timeout, hardware fault)."""
 
 
+class SimulationDivergedError(DeviceError):
+    """The twin's physics produced non-finite values (a violent contact); the motion was undone."""
+
+
 class CalibrationError(RacerError):
     """Calibration data is missing, stale, mismatched or could not be solved."""
 

@@ -18,7 +18,8 @@ Not in RACER: with `push_probability` a mistake is instead a push: the hand move
 (collision checks off) from the previous keyframe to a point 6-20 cm past one of the scene's
 objects at that object's height, so it shoves fixtures, tips items over and sweeps things away:
 the catastrophic scenes the supervisor must learn to ask for help in, which the paper's
-distributions almost never produce (augmentation/ask_for_help.yaml).
+distributions almost never produce (augmentation/ask_for_help.yaml). And with `from_prediction`
+a policy's own wrong answer is the mistake (`augment --mistakes-from CKPT`).
 
 Each axis of the hole noise is rejection-sampled on its own; since the axes are independent this
 is the same distribution as the public code's redraw of the whole vector, without its ~10^4 draws
@@ -36,7 +37,7 @@ import numpy as np
 from racer_real.config import deep_merge, load_dataclass, to_plain
 from racer_real.contracts import SceneBounds, Waypoint, matrix_to_quat_xyzw, quat_xyzw_to_matrix
 from racer_real.dataset.keyframes import CrucialKeyframe, CrucialKind, CrucialRules, find_crucial_keyframes
-from racer_real.dataset.schema import rotation_angle_deg
+from racer_real.dataset.schema import grasp_angle_deg, rotation_angle_deg
 from racer_real.errors import ConfigError, closest_names
 
 
@@ -120,8 +121,11 @@ class PerturbationConfig:
             raise ConfigError(f"push_past_m needs [lower, upper] with 0 <= lower < upper, got {list(self.push_past_m)}")
         if not self.rotate_alignment and self.alignment_mode_weights[1] == 0 and self.alignment_mode_weights[2] == 0:
             raise ConfigError("rotate_alignment is False and no translation mode has weight: nothing to sample")
-        if self.max_attempts < 1 or self.keep_per_keyframe < 1 or self.candidates_per_keyframe < self.keep_per_keyframe:
-            raise ConfigError("need max_attempts >= 1 and candidates_per_keyframe >= keep_per_keyframe >= 1, got "
+        # (0 / 0: no sampled mistakes at all, for `augment --mistakes-from` with the policy's own only)
+        if self.max_attempts < 1 or self.candidates_per_keyframe < self.keep_per_keyframe \
+                or self.keep_per_keyframe < min(1, self.candidates_per_keyframe):
+            raise ConfigError("need max_attempts >= 1 and candidates_per_keyframe >= keep_per_keyframe >= 1 "
+                              "(or both 0), got "
                               f"{self.max_attempts}, {self.candidates_per_keyframe}, {self.keep_per_keyframe}")
         object.__setattr__(self, "task_overrides", {k: dict(v) for k, v in self.task_overrides.items()})
         for task in self.task_overrides:
@@ -149,7 +153,7 @@ class Perturbation:
     expert: Waypoint
     mistake: Waypoint
     recovery: tuple[Waypoint, ...]  # (expert,) one-step; (intermediate, expert) two-step
-    mode: str  # rotation | translation | rotation+translation | interpolation | interpolation+plane | push
+    mode: str  # rotation | translation | rotation+translation | interpolation | interpolation+plane | push | policy
     position_offset_m: float
     rotation_offset_deg: float
     attempts: int  # draws it took (redraws: out of bounds or too close to the expert)
@@ -239,6 +243,28 @@ class PerturbationSampler:
         raise ConfigError(f"no {crucial.kind.value} perturbation of keyframe {crucial.index} at "
                           f"{np.round(expert.position, 3).tolist()} in {self.config.max_attempts} draws: "
                           + "; ".join(causes))
+
+    def from_prediction(self, crucial: CrucialKeyframe, keyframes: Sequence[Waypoint],
+                        predicted: Waypoint) -> Perturbation | None:
+        """A policy's own answer for `crucial` as the mistake (DAgger-style: the failure states the
+        policy itself meets at test time), recovered as the sampled mistakes are. None when the
+        answer is right (within the minimum change of the expert, a half-turned grasp being the same
+        grasp, and the same gripper action) or outside the bounds (the robot's checks refuse it).
+        Draws from the generator only for a grasp's intermediate waypoint."""
+        expert = keyframes[crucial.index]
+        offset_m = float(np.linalg.norm(predicted.position - expert.position))
+        offset_deg = grasp_angle_deg(predicted.quat_xyzw, expert.quat_xyzw)
+        if not self.config.bounds.contains(predicted.position):
+            return None
+        if offset_m < self.config.min_position_change_m and offset_deg < self.config.min_rotation_change_deg \
+                and predicted.gripper_open == expert.gripper_open:
+            return None
+        recovery = (expert,)
+        if crucial.kind is CrucialKind.GRASP:
+            recovery = (self.intermediate((keyframes[crucial.index - 1], expert)), expert)
+        return Perturbation(kind=crucial.kind, keyframe_index=crucial.index, expert=expert, mistake=predicted,
+                            recovery=recovery, mode="policy", position_offset_m=offset_m,
+                            rotation_offset_deg=offset_deg, attempts=1)
 
     def sample_all(self, keyframes: Sequence[Waypoint], per_keyframe: int | None = None,
                    approach_paths: Mapping[int, Sequence[Waypoint]] | None = None) -> list[Perturbation]:

@@ -1,6 +1,6 @@
 """`python -m racer_real.quickstart`: the whole RACER loop on the embedded default, the Drake twin.
 
-    python -m racer_real.quickstart                 # ~30 min on 2 CPU cores
+    python -m racer_real.quickstart                 # 5-10 min on 2 CPU cores
     python -m racer_real.quickstart --demos 15 --episodes 10
 
 1. records few-shot demos with guided failure-recovery in the twin's *real* domain (shifted

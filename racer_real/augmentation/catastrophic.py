@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from racer_real.contracts import rotation_between_deg
 from racer_real.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -62,11 +63,6 @@ def readable(body: str) -> str:
     return body.removesuffix("_base").replace("_", " ")
 
 
-def _angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    c = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return math.degrees(math.acos(float(np.clip(c, -1.0, 1.0))))
-
-
 def _tilt_deg(R_start: np.ndarray, R_now: np.ndarray) -> float:
     """How far the body's start-up axis has tipped (yaw about the vertical does not count)."""
     up_start = R_start.T @ np.array([0.0, 0.0, 1.0])  # world up in body coordinates at the start
@@ -101,7 +97,7 @@ class SceneMonitor:
                 return Catastrophe(body=name, kind="off_table", reason=f"The {thing} fell off the table.")
             if name in cfg.fixtures:
                 shift = float(np.linalg.norm(p[:2] - X0[:2, 3]))
-                turn = _angle_deg(X0[:3, :3], X[:3, :3])
+                turn = rotation_between_deg(X0[:3, :3], X[:3, :3])
                 moved = ([f"shoved {100 * shift:.0f} cm"] if shift > cfg.fixture_shift_m else []) + (
                     [f"turned {turn:.0f} degrees"] if turn > cfg.fixture_turn_deg else [])
                 if moved:  # (a turned fixture is named as turned: "shoved 0 cm" would be no reason)

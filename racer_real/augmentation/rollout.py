@@ -24,7 +24,7 @@ from racer_real.augmentation.catastrophic import Catastrophe, SceneMonitor
 from racer_real.augmentation.config import AugmentConfig
 from racer_real.contracts import ArmState, Observation, Waypoint
 from racer_real.dataset.schema import Episode, Step, TransitionType, rotation_angle_deg
-from racer_real.errors import DatasetError, SafetyLimitError, UnreachableError
+from racer_real.errors import DatasetError, SafetyLimitError, SimulationDivergedError, UnreachableError
 from racer_real.language.heuristic import as_waypoint, failure_reason
 from racer_real.perturbation import Perturbation
 
@@ -40,6 +40,7 @@ class Outcome(str, enum.Enum):
     CATASTROPHIC = "catastrophic"  # the scene is beyond recovery: stored as such (up to a quota)
     UNREACHABLE = "unreachable"  # the arm refused a motion (no IK, outside the workspace): dropped
     NO_EFFECT = "no_effect"  # the arm ended within 1 cm / 5 deg of the expert anyway (blocked): dropped
+    DIVERGED = "diverged"  # the twin's contact solve went non-finite (undone by the station): dropped
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -161,6 +162,8 @@ def roll_out(station: "DrakeStation", episode: Episode, perturbation: Perturbati
             station.arm.execute(waypoint)
         except (UnreachableError, SafetyLimitError) as e:
             return Rollout(perturbation=perturbation, outcome=Outcome.UNREACHABLE, new_steps=(), detail=str(e))
+        except SimulationDivergedError as e:
+            return Rollout(perturbation=perturbation, outcome=Outcome.DIVERGED, new_steps=(), detail=str(e))
         state = station.arm.get_state()
         if n == 0:
             if _too_close(state, expert, config):

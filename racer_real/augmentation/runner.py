@@ -35,6 +35,7 @@ from racer_real.errors import ConfigError
 logger = logging.getLogger(__name__)
 
 DONE_FILE, RUN_FILE = "augment_done.json", "augment_run.json"
+_PREDICTOR = "--mistakes-from"  # the key of the loaded policy in a process's cache (no task has this name)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -47,12 +48,15 @@ class RunSettings:
     seed: int = 0
     scenario: str | None = None
     camera_pose: tuple[float, ...] | None = None
+    mistakes_from: str | None = None  # a servable checkpoint whose own misses are candidates too (policy.py)
 
 
 def _run_identity(settings: RunSettings) -> dict:
     """What the rollouts' random streams and scenes depend on, as JSON reads it back."""
+    mistakes_from = str(Path(settings.mistakes_from).resolve()) if settings.mistakes_from else None
     return json.loads(json.dumps({"config": to_plain(settings.config), "seed": settings.seed,
-                                  "scenario": settings.scenario, "camera_pose": settings.camera_pose}))
+                                  "scenario": settings.scenario, "camera_pose": settings.camera_pose,
+                                  "mistakes_from": mistakes_from}))
 
 
 def _check_run(out: EpisodeStore, settings: RunSettings) -> None:
@@ -99,23 +103,32 @@ def _existing_keys(out: EpisodeStore) -> dict[str, set[str]]:
     return keys
 
 
-def _work_one(settings: RunSettings, stations: dict, episode_id: str, keys: frozenset[str], report) -> dict:
+def _work_one(settings: RunSettings, cache: dict, episode_id: str, keys: frozenset[str], report) -> dict:
     from racer_real.station import DrakeStation, load_scenario
 
     source, out = EpisodeStore(settings.source), EpisodeStore(settings.out)
     episode = source.load(episode_id)
-    if episode.task not in stations:
+    if episode.task not in cache:
         scenario = load_scenario(settings.scenario, camera_pose=settings.camera_pose)
-        stations[episode.task] = DrakeStation(scenario, task=episode.task, seed=settings.seed)
-    return augment_episode(stations[episode.task], episode, out, settings.config, seed=settings.seed,
+        cache[episode.task] = DrakeStation(scenario, task=episode.task, seed=settings.seed)
+    if settings.mistakes_from and _PREDICTOR not in cache:
+        from racer_real.augmentation.policy import load_predictor
+
+        cache[_PREDICTOR] = load_predictor(settings.mistakes_from)
+    return augment_episode(cache[episode.task], episode, out, settings.config, seed=settings.seed,
                            source_store=str(source.root.resolve()), existing_keys=keys,
-                           on_rollout=lambda r: report(("rollout", r.outcome.value)))
+                           on_rollout=lambda r: report(("rollout", r.outcome.value)),
+                           predict=cache.get(_PREDICTOR))
 
 
 def _worker(settings: RunSettings, jobs, results, parent_pid: int) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("drake").setLevel(logging.ERROR)
-    stations: dict = {}  # task -> DrakeStation, built on first use and kept for the process's life
+    if settings.mistakes_from:
+        import torch
+
+        torch.set_num_threads(1)  # one core per worker: the workers already use them all
+    cache: dict = {}  # task -> DrakeStation (and the policy), built on first use, kept for the process's life
 
     def report(message) -> None:
         # A main process killed outright (SIGKILL) cannot stop us: an orphan that went on would
@@ -127,13 +140,20 @@ def _worker(settings: RunSettings, jobs, results, parent_pid: int) -> None:
     while os.getppid() == parent_pid and (job := jobs.get()) is not None:
         episode_id, keys = job
         try:
-            results.put(("done", _work_one(settings, stations, episode_id, keys, report)))
+            results.put(("done", _work_one(settings, cache, episode_id, keys, report)))
         except Exception as e:  # reported to the main process, which records the source as failed
             results.put(("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"}))
 
 
 def augment_store(settings: RunSettings, workers: int, limit: int | None = None, progress: bool = True) -> dict:
-    source, out = EpisodeStore(settings.source), EpisodeStore(settings.out, create=True)
+    source = EpisodeStore(settings.source)
+    if settings.mistakes_from:  # before OUT is made: a policy that cannot be asked fails every source
+        from racer_real.augmentation.policy import check_instructions
+
+        demo = next((e for e in map(source.load, source.episode_ids()) if is_expert_demo(e)), None)
+        if demo is not None:
+            check_instructions(demo, settings.mistakes_from)
+    out = EpisodeStore(settings.out, create=True)
     _check_run(out, settings)
     done = _load_done(out)
     existing = _existing_keys(out)
@@ -183,10 +203,10 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
 
     workers = max(1, min(workers, len(jobs)))
     if jobs and workers == 1:
-        stations: dict = {}
+        cache: dict = {}
         for episode_id in jobs:
             try:
-                handle("done", _work_one(settings, stations, episode_id,
+                handle("done", _work_one(settings, cache, episode_id,
                                          frozenset(existing.get(episode_id, ())), lambda m: handle(*m)))
             except Exception as e:
                 handle("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"})

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from racer_real.contracts import CameraIntrinsics
+from racer_real.contracts import CameraIntrinsics, rotation_between_deg
 from racer_real.errors import CalibrationError
 
 logger = logging.getLogger(__name__)
@@ -111,13 +111,9 @@ def _make(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return X
 
 
-def rotation_angle_deg(R: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
-
-
 def pose_error(X_a: np.ndarray, X_b: np.ndarray) -> tuple[float, float]:
     """(translation mm, rotation deg) between two poses."""
-    return (float(np.linalg.norm(X_a[:3, 3] - X_b[:3, 3]) * 1e3), rotation_angle_deg(X_a[:3, :3].T @ X_b[:3, :3]))
+    return (float(np.linalg.norm(X_a[:3, 3] - X_b[:3, 3]) * 1e3), rotation_between_deg(X_a[:3, :3], X_b[:3, :3]))
 
 
 def robot_motions(poses: list[PoseData], mode: str) -> list[np.ndarray]:

@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from racer_real.contracts import Arm, ArmState, MotionResult, MotionStatus, Waypoint
+from racer_real.contracts import Arm, ArmState, MotionResult, MotionStatus, Waypoint, rotation_between_deg
 from racer_real.errors import ConfigError, DeviceError, SafetyLimitError, UnreachableError
 from racer_real.hardware import kinematics
 from racer_real.hardware.freedrive import FreeDrive
 from racer_real.hardware.host_checks import FCI_PORT, has_realtime_kernel, tcp_probe
-from racer_real.hardware.motion_limits import MotionLimits, check_waypoint, rotation_angle_deg
+from racer_real.hardware.motion_limits import MotionLimits, check_waypoint
 
 logger = logging.getLogger(__name__)
 
@@ -290,7 +290,7 @@ class FrankyArm(Arm):
     def _result(self, waypoint: Waypoint, state: ArmState, duration_s: float, message: str) -> MotionResult:
         X_target = waypoint.pose()
         pos_err = float(np.linalg.norm(state.X_BaseEE[:3, 3] - X_target[:3, 3]))
-        rot_err = rotation_angle_deg(state.X_BaseEE[:3, :3], X_target[:3, :3])
+        rot_err = rotation_between_deg(state.X_BaseEE[:3, :3], X_target[:3, :3])
         reached = (not message and pos_err <= self.config.position_tolerance_m
                    and rot_err <= self.config.rotation_tolerance_deg)
         if not reached and not message:

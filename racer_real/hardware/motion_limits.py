@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from racer_real.contracts import SceneBounds, Waypoint, quat_xyzw_to_matrix
+from racer_real.contracts import SceneBounds, Waypoint, quat_xyzw_to_matrix, rotation_between_deg
 from racer_real.errors import ConfigError, SafetyLimitError
 
 
@@ -30,12 +30,6 @@ class MotionLimits:
             raise ConfigError(f"max_step_rotation_deg is at most 180, got {self.max_step_rotation_deg}")
 
 
-def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """The angle of the rotation between two orientations, degrees in [0, 180]."""
-    c = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
 def check_waypoint(waypoint: Waypoint, X_BaseEE_now: np.ndarray, limits: MotionLimits) -> None:
     """Raise `SafetyLimitError` naming the broken limit; return quietly when the step is allowed."""
     p = waypoint.position
@@ -52,7 +46,7 @@ def check_waypoint(waypoint: Waypoint, X_BaseEE_now: np.ndarray, limits: MotionL
             f"waypoint is {step_m:.3f} m from the current end-effector position, more than "
             f"max_step_translation_m={limits.max_step_translation_m} m: refused before moving. "
             "Send intermediate waypoints or raise the limit.")
-    step_deg = rotation_angle_deg(X_BaseEE_now[:3, :3], quat_xyzw_to_matrix(waypoint.quat_xyzw))
+    step_deg = rotation_between_deg(X_BaseEE_now[:3, :3], quat_xyzw_to_matrix(waypoint.quat_xyzw))
     if step_deg > limits.max_step_rotation_deg:
         raise SafetyLimitError(
             f"waypoint rotates the end effector by {step_deg:.1f} deg, more than "

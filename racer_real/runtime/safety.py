@@ -8,7 +8,7 @@ import dataclasses
 
 import numpy as np
 
-from racer_real.contracts import WAYPOINT_DIM, SceneBounds, Waypoint
+from racer_real.contracts import WAYPOINT_DIM, SceneBounds, Waypoint, rotation_between_deg
 from racer_real.errors import ConfigError, SafetyLimitError
 
 
@@ -24,11 +24,6 @@ class SafetyConfig:
         if self.max_translation_m <= 0 or not 0 < self.max_rotation_deg <= 180 or self.quaternion_tolerance <= 0:
             raise ConfigError("max_translation_m must be > 0, max_rotation_deg in (0, 180] and "
                               "quaternion_tolerance > 0")
-
-
-def rotation_between_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    cos = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 class WaypointValidator:

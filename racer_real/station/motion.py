@@ -23,15 +23,11 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
+from racer_real.contracts import rotation_between_deg
 from racer_real.errors import UnreachableError
 from racer_real.station.panda import ARM_JOINTS, FLANGE_BODY, PandaDynamics, X_FlangeEE, panda_urdf_text
 
 MAX_JOINT_JUMP_RAD = 0.35  # consecutive IK solutions further apart than this mean a branch flip
-
-
-def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 class ArmKinematics:
@@ -98,7 +94,7 @@ class ArmKinematics:
         """Joint path whose TCP moves on the straight line (and slerp) from FK(q_start) to X_goal."""
         X_start = self.fk(q_start)
         distance = np.linalg.norm(X_goal[:3, 3] - X_start[:3, 3])
-        angle = np.radians(rotation_angle_deg(X_start[:3, :3], X_goal[:3, :3]))
+        angle = np.radians(rotation_between_deg(X_start[:3, :3], X_goal[:3, :3]))
         n = int(max(1, np.ceil(distance / step_m), np.ceil(angle / step_rad)))
         slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([X_start[:3, :3], X_goal[:3, :3]])))
         path = [np.asarray(q_start, dtype=float)]

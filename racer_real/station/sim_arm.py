@@ -7,9 +7,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from racer_real.contracts import Arm, ArmState, MotionResult, MotionStatus, Waypoint
+from racer_real.contracts import Arm, ArmState, MotionResult, MotionStatus, Waypoint, rotation_between_deg
 from racer_real.errors import SafetyLimitError, UnreachableError
-from racer_real.station.motion import JointTrajectory, rotation_angle_deg, time_parameterize
+from racer_real.station.motion import JointTrajectory, time_parameterize
 from racer_real.station.panda import FINGER_MAX_M
 
 if TYPE_CHECKING:
@@ -167,7 +167,7 @@ class SimArm(Arm):
         state = self.get_state()
         X_goal = waypoint.pose()
         position_error = float(np.linalg.norm(state.X_BaseEE[:3, 3] - X_goal[:3, 3]))
-        rotation_error = rotation_angle_deg(state.X_BaseEE[:3, :3], X_goal[:3, :3])
+        rotation_error = rotation_between_deg(state.X_BaseEE[:3, :3], X_goal[:3, :3])
         tol = s.scenario.arm
         reached = position_error <= tol.position_tolerance_m and rotation_error <= tol.rotation_tolerance_deg
         return MotionResult(status=MotionStatus.REACHED if reached else MotionStatus.BLOCKED, commanded=waypoint,

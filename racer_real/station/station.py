@@ -27,7 +27,7 @@ from pydrake.all import (
 )
 
 from racer_real.contracts import Observation
-from racer_real.errors import ConfigError, closest_names
+from racer_real.errors import ConfigError, SimulationDivergedError, closest_names
 from racer_real.station.motion import ArmKinematics
 from racer_real.station.panda import (
     ARM_JOINTS,
@@ -259,7 +259,24 @@ class DrakeStation:
         return self.context.get_time()
 
     def advance(self, duration_s: float) -> None:
-        self.simulator.AdvanceTo(self.context.get_time() + duration_s)
+        """Simulate `duration_s` on. When the contact solver diverges (a hand driven hard into the
+        scene, collision checks off, can do it) the plant is put back as it was and the arm holds
+        there: a `SimulationDivergedError`, which the robot loop treats as an arm error, and the
+        station stays usable (it can render, and reset) instead of holding NaN poses."""
+        t = self.context.get_time()
+        q, v = self.plant.GetPositions(self.plant_context).copy(), self.plant.GetVelocities(self.plant_context).copy()
+        try:
+            self.simulator.AdvanceTo(t + duration_s)
+        except RuntimeError as e:
+            if "non-finite" not in str(e):
+                raise
+            self.context.SetTime(t)
+            self.plant.SetPositions(self.plant_context, q)
+            self.plant.SetVelocities(self.plant_context, np.zeros_like(v))
+            self.command.hold(q[self._arm_q_indices])
+            self.simulator.Initialize()
+            raise SimulationDivergedError(f"the twin's physics diverged within {duration_s:.2f} s of t = {t:.2f} s "
+                                          f"(Drake: {str(e).split('. ')[0]}); the motion was undone") from None
 
     # -- ground truth helpers for tasks and tests -----------------------------------------------
     def body_pose(self, name: str) -> np.ndarray:

@@ -8,13 +8,15 @@ from racer_real.training.recipe import load_recipe
 from training_support import TRAINING_DIR, write_recipe
 
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
-           "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour")
+           "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour", "rvt_baseline_hour",
+           "finetune_rvt_dagger_control")
+DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour")
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat")  # more epochs of a trained tiny supervisor, in full
 
 
-@pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY + CONTINUE)
+@pytest.mark.parametrize("name", SHIPPED + ACTOR_ONLY + CONTINUE + DAGGER)
 def test_shipped_recipe_builds_its_configs(name):
     recipe = load_recipe(TRAINING_DIR / f"{name}.yaml")
     actor = recipe.actor()
@@ -29,6 +31,9 @@ def test_shipped_recipe_builds_its_configs(name):
         assert not recipe.has_supervisor and recipe.instruction_field == "rich"
         if actor.stage_two is not None:  # finer than stage one, and its crop fits in the scene
             assert actor.stage_two.voxel_m < actor.voxel_m and actor.stage_two.bounds.size.max() < actor.bounds.size.min()
+        return
+    if name in DAGGER:
+        assert not recipe.has_supervisor and recipe.instruction_field == "none" and "recovery" in recipe.transitions
         return
     if not recipe.has_supervisor:
         assert recipe.instruction_field == "none" and recipe.transitions == ("expert",)
@@ -90,4 +95,4 @@ def test_missing_config_file_is_named(tmp_path):
 
 def test_every_recipe_is_tested():
     model_configs = {"actor_tiny", "actor_paper", "supervisor_tiny", "supervisor_paper"}
-    assert {p.stem for p in TRAINING_DIR.glob("*.yaml")} - model_configs == set(SHIPPED + ACTOR_ONLY + CONTINUE)
+    assert {p.stem for p in TRAINING_DIR.glob("*.yaml")} - model_configs == set(SHIPPED + ACTOR_ONLY + CONTINUE + DAGGER)
