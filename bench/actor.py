@@ -21,7 +21,6 @@ import torch
 
 from racer_real.actor import ActorPolicy, actor_preset
 from racer_real.actor.data import collate, sample_from_observation
-from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.language import MiniLMEncoder
 from racer_real.actor.model import MultiViewTransformer, count_parameters
 from racer_real.training.recipe import load_recipe
@@ -77,8 +76,7 @@ def main(argv=None) -> int:
         rows.append(("  render views + proprio + cached language", *_time(lambda: policy.inputs.model_inputs(batch), args.repeats)))
         rows.append(("  network forward", *_time(lambda: policy.model(**inputs), args.repeats)))
         out = policy.model(**inputs)
-        rows.append(("  decode to Waypoint", *_time(lambda: decode_waypoints(out, policy.inputs.view_matrices,
-                                                                              policy.inputs.cube), args.repeats)))
+        rows.append(("  decode to Waypoint", *_time(lambda: policy.inputs.waypoints(out), args.repeats)))
         med, p90 = _time(lambda: policy.predict_batch([obs] * 4, [goal] * 4, [instruction] * 4), max(3, args.repeats // 3))
         rows.append(("tiny: predict_batch(4 observations), per observation", med / 4, p90 / 4))
         augmented = ActorPolicy(tiny, policy.model, encoder, augmentations=8)

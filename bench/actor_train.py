@@ -26,7 +26,7 @@ from racer_real.actor.language import MiniLMEncoder
 from racer_real.actor.losses import actor_loss
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.actor.optim import build_optimizer
-from racer_real.actor.train import _augment
+from racer_real.actor.train import augment_batch
 from racer_real.training.recipe import load_recipe
 
 HOUR_RECIPE = os.path.join(os.path.dirname(__file__), "..", "training", "actor_crop_hour.yaml")
@@ -64,7 +64,7 @@ def _step_parts(config, samples, encoder, steps: int) -> dict[str, float]:
     for step in range(steps + 2):  # two warm-up steps (the language cache fills, allocators settle)
         gen = torch.Generator().manual_seed(step)
         batch = timed("collate", lambda: collate(samples, config.max_points, gen))
-        batch = timed("SE(3) augmentation", lambda: _augment(batch, inputs, config, gen))
+        batch = timed("SE(3) augmentation", lambda: augment_batch(batch, inputs, config, gen))
         x = timed("render views + proprio + language", lambda: inputs.model_inputs(batch))
         targets = timed("targets (heatmaps, bins)", lambda: inputs.targets(batch))
         outputs = timed("forward", lambda: model(**x, focus=targets["heatmap"]))

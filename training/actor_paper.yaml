@@ -15,6 +15,7 @@ dropout: 0.1                             # RVT attn_dropout
 decoder_channels: 64                     # RVT im_channels / final_dim
 point_radius_px: 1                       # 4 mm pixels are finer than the 5 mm voxels
 rotation_bins: 72
+rotation_bins_centred: true  # 0 and +-180 degrees at bin centres (decode.py)
 heatmap_sigma_px: 1.5
 language_encoder: minilm
 language_model_path: ""

@@ -13,6 +13,7 @@ dropout: 0.0
 decoder_channels: 16
 point_radius_px: 0            # 1 cm voxels already fill 1.4 cm pixels
 rotation_bins: 72             # 5 degrees per bin, as RVT
+rotation_bins_centred: true   # 0 and +-180 degrees at bin centres (decode.py)
 heatmap_sigma_px: 1.5
 language_encoder: minilm      # packaged all-MiniLM-L6-v2, frozen
 language_model_path: ""

@@ -66,6 +66,9 @@ class ActorConfig:
     decoder_channels: int = 16  # channels of the upsampling heatmap decoder (RVT: 64)
     point_radius_px: int = 0  # splat each point over (2r+1)^2 pixels; needed when pixels are finer than voxels
     rotation_bins: int = 72  # per Euler axis (RVT: 72, i.e. 5 degrees)
+    # Bin i centred on -180 + i*5 degrees, so 0 and +-180 (a top-down grasp's roll and pitch) are
+    # bin centres (decode.py). False: edge-aligned bins, as checkpoints trained before it was added.
+    rotation_bins_centred: bool = False
     # RVT-2's rotation features: pixel-level features where the gripper goes (full-resolution stem
     # features pooled by the heatmap) join the patch tokens, and training pools them at the target
     # location instead of the still-diffuse predicted one. Off reproduces RVT's head exactly.
@@ -148,13 +151,13 @@ PRESETS: dict[str, ActorConfig] = {
     "tiny": ActorConfig(
         name="tiny", views=("top", "front", "left"), image_size_px=64, patch_size_px=8, width=128, heads=4,
         per_view_layers=2, joint_layers=2, decoder_channels=16, point_radius_px=0, max_points=6000,
-        train=TrainConfig(steps=3000, batch_size=8, optimizer="adamw", lr=1e-3, warmup_steps=100)),
+        rotation_bins_centred=True, train=TrainConfig(steps=3000, batch_size=8, optimizer="adamw", lr=1e-3, warmup_steps=100)),
     # RVT's MVT: 5 views of 220 px, patch 11, width 512, 4 + 4 layers, 8 heads, decoder 64 channels;
     # RACER's recipe: LAMB, lr 1.5e-3, batch 48 (here per GPU: 6 x 8 GPUs).
     "paper": ActorConfig(
         name="paper", views=("top", "front", "back", "left", "right"), image_size_px=220, patch_size_px=11,
         width=512, heads=8, per_view_layers=4, joint_layers=4, dropout=0.1, decoder_channels=64,
-        point_radius_px=1, max_points=16384, voxel_m=0.005,
+        point_radius_px=1, max_points=16384, voxel_m=0.005, rotation_bins_centred=True,
         train=TrainConfig(steps=100_000, batch_size=6, optimizer="lamb", lr=1.5e-3, warmup_steps=2000,
                           weight_decay=1e-4, checkpoint_every=2000)),
 }

@@ -6,7 +6,10 @@ without sampling. The best voxel is refined to sub-voxel precision by a parabola
 neighbours on each axis (exact for the Gaussian targets the heatmaps are trained on).
 
 Rotation: the best Euler bin per axis, refined the same way by a parabola through its two
-(circular) neighbours' log-probabilities: 5-degree bins, a 6-degree reach tolerance.
+(circular) neighbours' log-probabilities: 5-degree bins, a 6-degree reach tolerance. Centred bins
+(`ActorConfig.rotation_bins_centred`) put 0 and +-180 degrees, where every top-down grasp's roll
+and pitch lie, at bin centres; the edge-aligned bins of older checkpoints put them on bin edges,
+and a label on an edge decodes half a bin (2.5 degrees) off.
 """
 
 from __future__ import annotations
@@ -21,18 +24,21 @@ from racer_real.contracts import Waypoint
 EULER_SEQ = "xyz"  # extrinsic x-y-z as RVT (scipy lowercase)
 
 
-def quat_to_bins(quat_xyzw: np.ndarray, n_bins: int) -> np.ndarray:
-    """(B, 4) quaternions -> (B, 3) Euler bin indices; bin i covers [-180 + i*w, -180 + (i+1)*w) degrees."""
+def quat_to_bins(quat_xyzw: np.ndarray, n_bins: int, centred: bool = False) -> np.ndarray:
+    """(B, 4) quaternions -> (B, 3) Euler bin indices. Bin i is centred on -180 + i*w degrees
+    (`centred`), or covers [-180 + i*w, -180 + (i+1)*w) (the edge-aligned bins of older checkpoints)."""
     euler = Rotation.from_quat(np.asarray(quat_xyzw, dtype=float)).as_euler(EULER_SEQ, degrees=True)
     width = 360 / n_bins
+    if centred:
+        return (np.round((euler + 180) / width).astype(np.int64) % n_bins)  # +180 and -180: one bin
     return np.clip(np.floor((euler + 180) / width), 0, n_bins - 1).astype(np.int64)
 
 
-def bins_to_quat(bins: np.ndarray, n_bins: int) -> np.ndarray:
+def bins_to_quat(bins: np.ndarray, n_bins: int, centred: bool = False) -> np.ndarray:
     """(B, 3) bin indices -> (B, 4) quaternions (x, y, z, w) of the bin centres, w >= 0; fractional
     indices land between centres."""
     width = 360 / n_bins
-    euler = -180 + (np.asarray(bins, dtype=float) + 0.5) * width
+    euler = -180 + (np.asarray(bins, dtype=float) + (0.0 if centred else 0.5)) * width
     q = Rotation.from_euler(EULER_SEQ, euler, degrees=True).as_quat()
     return np.where(q[:, 3:] < 0, -q, q)
 
@@ -45,14 +51,14 @@ def parabola_vertex(left: torch.Tensor, centre: torch.Tensor, right: torch.Tenso
     return torch.where(ok, (left - right) / (2 * torch.where(ok, curv, -1.0)), 0.0).clamp(-0.5, 0.5)
 
 
-def decode_rotation(rotation_logits: torch.Tensor) -> np.ndarray:
+def decode_rotation(rotation_logits: torch.Tensor, centred: bool = False) -> np.ndarray:
     """(B, 3, n_bins) Euler-bin logits -> (B, 4) quaternions, sub-bin refined."""
     logp = torch.log_softmax(rotation_logits.float(), -1)
     n_bins = logp.shape[-1]
     best = logp.argmax(-1, keepdim=True)  # (B, 3, 1)
     left, centre, right = (logp.gather(-1, (best + shift) % n_bins)[..., 0] for shift in (-1, 0, 1))  # bins wrap
     fractional = best[..., 0].float() + parabola_vertex(left, centre, right)
-    return bins_to_quat(fractional.cpu().numpy(), n_bins)
+    return bins_to_quat(fractional.cpu().numpy(), n_bins, centred)
 
 
 def _view_axes(matrix: torch.Tensor) -> tuple[int, int, int, int]:
@@ -102,9 +108,10 @@ def decode_translation(heatmap_logits: torch.Tensor, view_matrices: torch.Tensor
     return cube.to_base(q)
 
 
-def decode_waypoints(outputs: dict[str, torch.Tensor], view_matrices: torch.Tensor, cube: Cube) -> list[Waypoint]:
+def decode_waypoints(outputs: dict[str, torch.Tensor], view_matrices: torch.Tensor, cube: Cube,
+                     centred_bins: bool = False) -> list[Waypoint]:
     position = decode_translation(outputs["heatmap"], view_matrices, cube).cpu().numpy()
-    quat = decode_rotation(outputs["rotation"])
+    quat = decode_rotation(outputs["rotation"], centred_bins)
     grip = outputs["gripper"].argmax(-1).cpu().numpy()
     coll = outputs["collision"].argmax(-1).cpu().numpy()
     return [Waypoint(position=position[i], quat_xyzw=quat[i], gripper_open=bool(grip[i]),

@@ -8,11 +8,12 @@ from __future__ import annotations
 import torch
 
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.decode import quat_to_bins
+from racer_real.actor.decode import decode_waypoints, quat_to_bins
 from racer_real.actor.data import ActorBatch
 from racer_real.actor.language import LanguageEncoder
 from racer_real.actor.augment import matrix_to_quat
 from racer_real.actor.render import Cube, PointRenderer, heatmap_targets
+from racer_real.contracts import Waypoint
 
 GRIPPER_MAX_WIDTH_M = 0.08  # Franka Hand stroke: normalises the width input to 0..1
 
@@ -27,6 +28,10 @@ class ActorInputs:
     @property
     def view_matrices(self) -> torch.Tensor:
         return self.renderer.matrices
+
+    def waypoints(self, outputs: dict[str, torch.Tensor]) -> list[Waypoint]:
+        """The model's outputs for these inputs, decoded (with this config's rotation bins)."""
+        return decode_waypoints(outputs, self.view_matrices, self.cube, self.config.rotation_bins_centred)
 
     def model_inputs(self, batch: ActorBatch, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
         dev = torch.device(device)
@@ -44,7 +49,7 @@ class ActorInputs:
     def targets(self, batch: ActorBatch, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
         dev = torch.device(device)
         q = self.cube.to_cube(batch.target_position.to(dev))
-        bins = quat_to_bins(batch.target_quat.cpu().numpy(), self.config.rotation_bins)
+        bins = quat_to_bins(batch.target_quat.cpu().numpy(), self.config.rotation_bins, self.config.rotation_bins_centred)
         return {
             "heatmap": heatmap_targets(q, self.view_matrices.to(dev), self.config.image_size_px,
                                        self.config.heatmap_sigma_px),

@@ -14,7 +14,7 @@ from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_p
 from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
-from racer_real.actor.decode import decode_rotation, decode_translation, decode_waypoints
+from racer_real.actor.decode import decode_rotation, decode_translation
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder, build_language_encoder
 from racer_real.actor.model import MultiViewTransformer
@@ -117,7 +117,7 @@ class ActorPolicy:
         # Subsampling at inference is seeded so one observation always gives one answer.
         batch = collate(samples, c.max_points, torch.Generator().manual_seed(0), with_targets=False)
         outputs = self.model(**self.inputs.model_inputs(batch, self.device))
-        waypoints = decode_waypoints(outputs, self.inputs.view_matrices, self.inputs.cube)
+        waypoints = self.inputs.waypoints(outputs)
         if self.augmentations > 1:
             waypoints = self._augmented(batch, waypoints)
         if self.stage_two is not None:
@@ -148,7 +148,7 @@ class ActorPolicy:
         outputs = self.model(**self.inputs.model_inputs(copies, self.device))
         positions = decode_translation(outputs["heatmap"], self.inputs.view_matrices, cube).cpu()
         positions = unmove_points(positions[:, None], R, shift, cube)[:, 0].view(B, K, 3).numpy()
-        quats = decode_rotation(outputs["rotation"])
+        quats = decode_rotation(outputs["rotation"], self.inputs.config.rotation_bins_centred)
         rotations = (Rotation.from_matrix(R.numpy()).inv() * Rotation.from_quat(quats)).as_quat().reshape(B, K, 4)
         combined = []
         for w, p, q in zip(plain, positions, rotations):
@@ -167,7 +167,7 @@ class ActorPolicy:
             return waypoints
         batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0), with_targets=False)
         outputs = self.stage_two(**self.stage_two_inputs.model_inputs(batch, self.device))
-        fine = decode_waypoints(outputs, self.stage_two_inputs.view_matrices, self.stage_two_inputs.cube)
+        fine = self.stage_two_inputs.waypoints(outputs)
         refined = list(waypoints)
         for k, f in zip(todo, fine):
             centre = stage_two_centre(waypoints[k].position, self.config.bounds)

@@ -69,7 +69,8 @@ def _batch_indices(step: int, n: int, batch: int, dist: _Dist, seed: int) -> lis
     return out
 
 
-def _augment(batch: ActorBatch, inputs: ActorInputs, config: ActorConfig, gen: torch.Generator) -> ActorBatch:
+def augment_batch(batch: ActorBatch, inputs: ActorInputs, config: ActorConfig, gen: torch.Generator) -> ActorBatch:
+    """The batch's clouds, gripper poses and targets moved by one random SE(3) transform each (RVT)."""
     t = config.train
     pts, X, pos, quat = se3_augment(batch.points, batch.X_BaseEE, batch.target_position, batch.target_quat,
                                     inputs.cube, t.augment_xyz_fraction, t.augment_yaw_deg, gen,
@@ -138,7 +139,7 @@ def train_actor(config: ActorConfig, samples: list[ActorSample], out_dir: str | 
         gen = torch.Generator().manual_seed((t.seed * 1_000_003 + step) * 64 + dist.rank)
         batch = collate([dataset[i] for i in idx], config.max_points, gen)
         if t.augment:
-            batch = _augment(batch, inputs, config, gen)
+            batch = augment_batch(batch, inputs, config, gen)
         targets = inputs.targets(batch, device)
         outputs = net(**inputs.model_inputs(batch, device), focus=targets["heatmap"])
         loss, parts = actor_loss(outputs, targets)

@@ -106,6 +106,16 @@ def balance_tasks(items: list, tasks: list[str]) -> list:
     return [item for group in by_task.values() for item in group * max(1, round(largest / len(group)))]
 
 
+def repeat_far_targets(items: list, steps: list[ImitatedStep], times: int, far_m: float) -> list:
+    """`items` (one per entry of `steps`) with each whose step's target lies more than `far_m` from
+    the gripper across the table (in x and y) `times` times in all (as references). Those are the
+    approaches to the next object; lifts, descents and grasps start above or at their target."""
+    if len(items) != len(steps):
+        raise ValueError(f"{len(items)} items but {len(steps)} steps")
+    far = [np.linalg.norm(s.action.position[:2] - s.step.X_BaseEE[:2, 3]) > far_m for s in steps]
+    return [item for item, is_far in zip(items, far) for _ in range(times if is_far else 1)]
+
+
 def _released(step: ImitatedStep, sample):
     step.step.images.release()  # the sample keeps what it needs of the images
     return sample

@@ -13,6 +13,7 @@ weights (and a fresh optimizer for the fine-tuning recipe), after which it is an
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
 import math
@@ -34,7 +35,8 @@ from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     repeat_help, scene_object_names, stage_two_samples, supervisor_samples)
+                                     repeat_far_targets, repeat_help, scene_object_names, stage_two_samples,
+                                     supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -72,8 +74,13 @@ class ActorData:
         train_steps = imitated_steps(split.train, recipe)
         val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
         train = actor_samples(train_steps, config) if samples else list(train_steps)  # steps stand in to count
+        tasks = [s.task for s in train_steps]
+        if recipe.far_target_repeats > 1:
+            repeat = functools.partial(repeat_far_targets, steps=train_steps, times=recipe.far_target_repeats,
+                                       far_m=recipe.far_target_m)
+            train, tasks = repeat(train), repeat(tasks)
         if recipe.balance_tasks:
-            train = balance_tasks(train, [s.task for s in train_steps])
+            train = balance_tasks(train, tasks)
         return cls(train_steps=train_steps, val_steps=val_steps, train=train if samples else [],
                    val=actor_samples(val_steps, config) if samples else [], train_count=len(train))
 

@@ -45,6 +45,13 @@ class Recipe:
     # augmentation kept few episodes of (push_buttons: a tenth of data/aug120's steps) is not
     # drowned out. Stage two crops from the unrepeated steps; actor_epochs count the repeats.
     balance_tasks: bool = False
+    # Each actor sample whose target lies more than `far_target_m` from the gripper across the table
+    # (x, y) this many times per epoch, before balancing. Those are the approaches to the next object
+    # (a third of the expert steps), where the instruction's object must be found in the scene; the
+    # lifts, descents and grasps start right above or at their target, and the actor fits them first
+    # (`python -m racer_real.evaluation.keyframes` shows the difference per keyframe).
+    far_target_repeats: int = 1
+    far_target_m: float = 0.08
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1
@@ -72,8 +79,11 @@ class Recipe:
                 raise ConfigError(f"transition {t!r} cannot be imitated; {closest_names(t, TRAINABLE_TRANSITIONS)}")
         if not 0 <= self.validation_fraction < 1 or self.actor_epochs < 0:
             raise ConfigError("validation_fraction must lie in [0, 1) and actor_epochs be >= 0")
-        if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats) < 1:
-            raise ConfigError("validate_every, validation_samples and supervisor_help_repeats must be >= 1")
+        if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats, self.far_target_repeats) < 1:
+            raise ConfigError("validate_every, validation_samples, supervisor_help_repeats and far_target_repeats "
+                              "must be >= 1")
+        if self.far_target_m <= 0:
+            raise ConfigError(f"far_target_m must be > 0 metres, got {self.far_target_m}")
         if min(self.supervisor_validation_samples, self.torch_threads, self.supervisor_image_px) < 0:
             raise ConfigError("supervisor_validation_samples, supervisor_image_px and torch_threads must be >= 0")
         unknown = set(self.scratch_overrides) - {"actor", "supervisor"}

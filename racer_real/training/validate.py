@@ -7,7 +7,6 @@ import torch
 
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorSample, collate
-from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder
 from racer_real.actor.losses import actor_loss
@@ -33,7 +32,7 @@ def validate_actor(model: torch.nn.Module, config: ActorConfig, encoder: Languag
         outputs = model(**inputs.model_inputs(batch, device))
         loss, _ = actor_loss(outputs, inputs.targets(batch, device))
         losses.append(float(loss) * len(chunk))
-        predicted += decode_waypoints(outputs, inputs.view_matrices, inputs.cube)
+        predicted += inputs.waypoints(outputs)
     model.train(was_training)
     return {"loss": sum(losses) / len(samples), **_waypoint_metrics(predicted, [s.target for s in samples])}
 

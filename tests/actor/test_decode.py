@@ -22,16 +22,32 @@ def test_translation_decoding_inverts_encoding_within_a_voxel(views, size):
     assert err < 0.1 * cube.voxel_m(size)  # the parabola refinement is exact for Gaussian targets, up to rounding
 
 
-def test_euler_bins_round_trip_to_the_bin_centre():
+@pytest.mark.parametrize("centred", [False, True])
+def test_euler_bins_round_trip_to_the_bin_centre(centred):
     quats = Rotation.random(200, random_state=2).as_quat()
-    bins = quat_to_bins(quats, 72)
+    bins = quat_to_bins(quats, 72, centred)
     assert bins.min() >= 0 and bins.max() < 72
-    back = bins_to_quat(bins, 72)
-    assert np.array_equal(quat_to_bins(back, 72), bins)
+    back = bins_to_quat(bins, 72, centred)
+    assert np.array_equal(quat_to_bins(back, 72, centred), bins)
     e_true = Rotation.from_quat(quats).as_euler("xyz", degrees=True)
     e_back = Rotation.from_quat(back).as_euler("xyz", degrees=True)
     diff = (e_back - e_true + 180) % 360 - 180
     assert np.abs(diff).max() <= 2.5 + 1e-6  # half a 5-degree bin on each axis
+
+
+def test_centred_bins_decode_a_top_down_grasp_exactly():
+    # Roll 180, pitch 0: every top-down grasp. Edge-aligned bins put both on a bin edge, so the
+    # label's one-hot bin decodes 2.5 degrees off on each; centred bins give the label back.
+    top_down = Rotation.from_euler("xyz", [[180.0, 0.0, 30.0]], degrees=True)
+    errors = {}
+    for centred in (False, True):
+        bins = quat_to_bins(top_down.as_quat(), 72, centred)
+        one_hot = torch.full((1, 3, 72), -10.0)
+        one_hot[0, torch.arange(3), torch.from_numpy(bins[0])] = 10.0
+        decoded = Rotation.from_quat(decode_rotation(one_hot, centred))
+        errors[centred] = np.degrees((decoded * top_down.inv()).magnitude()[0])
+    assert errors[False] > 4.0  # 2.5 degrees on each of the three axes (30 is an edge too)
+    assert errors[True] < 0.01
 
 
 def test_rotation_decodes_between_bin_centres():

@@ -8,7 +8,6 @@ from scipy.spatial.transform import Rotation
 from actor_synth import CUBE_M, synthetic_observation
 from racer_real.actor import ActorPolicy, format_language
 from racer_real.actor.data import collate, sample_from_observation, samples_from_episodes, stage_two_sample
-from racer_real.actor.decode import decode_waypoints
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.actor.policy import least_turn, mean_rotation
@@ -109,7 +108,7 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, 
     inputs = ActorInputs(config.stage_two, minilm)
     with torch.no_grad():
         out = second(**inputs.model_inputs(collate([crop], config.stage_two.max_points, with_targets=False)))
-    expected = decode_waypoints(out, inputs.view_matrices, inputs.cube)[0]
+    expected = inputs.waypoints(out)[0]
     centre = np.clip(coarse.position, config.bounds.lower, config.bounds.upper)
     assert np.allclose(refined.position, expected.position + centre, atol=1e-5)
     assert np.allclose(refined.quat_xyzw, expected.quat_xyzw)

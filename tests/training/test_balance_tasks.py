@@ -1,8 +1,12 @@
-"""Training data: task balancing and ask-for-help repeats reuse the rarer samples, never copy them."""
+"""Training data: task balancing, far-target and ask-for-help repeats reuse the rarer samples, never copy them."""
 
+import types
+
+import numpy as np
 import pytest
 
-from racer_real.training.data import balance_tasks, repeat_help
+from racer_real.contracts import Waypoint
+from racer_real.training.data import ImitatedStep, balance_tasks, repeat_far_targets, repeat_help
 
 
 def test_balance_tasks_repeats_the_rarer_tasks_by_the_rounded_ratio():
@@ -21,15 +25,34 @@ def test_balance_tasks_leaves_one_task_alone_and_rejects_mismatched_names():
         balance_tasks(items, ["drawer"] * 3)
 
 
-@pytest.mark.parametrize("balance", [False, True])
-def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, balance, tmp_path):
+def _step_to(target_xyz, gripper_xyz=(0.3, 0.0, 0.5)) -> ImitatedStep:
+    X_BaseEE = np.eye(4)
+    X_BaseEE[:3, 3] = gripper_xyz
+    action = Waypoint(position=target_xyz, quat_xyzw=(1.0, 0.0, 0.0, 0.0), gripper_open=True, ignore_collision=False)
+    return ImitatedStep(types.SimpleNamespace(X_BaseEE=X_BaseEE, action=action), "goal", "instruction", "task")
+
+
+def test_far_targets_are_the_approaches_across_the_table_not_the_lifts():
+    steps = [_step_to((0.3, 0.0, 0.1)),  # straight down 40 cm: a descent, starts right above its target
+             _step_to((0.45, 0.02, 0.5)),  # 15 cm across the table: the approach to the next object
+             _step_to((0.35, 0.05, 0.2))]  # 7 cm across: under the 8 cm line
+    items = ["down", "across", "near"]
+    assert repeat_far_targets(items, steps, 3, 0.08) == ["down", "across", "across", "across", "near"]
+    assert repeat_far_targets(items, steps, 3, 0.05) == ["down"] + ["across"] * 3 + ["near"] * 3
+    assert repeat_far_targets(items, steps, 1, 0.08) == items
+    with pytest.raises(ValueError, match="3 items but 2 steps"):
+        repeat_far_targets(items, steps[:2], 3, 0.08)
+
+
+@pytest.mark.parametrize("balance, far", [(False, 1), (True, 1), (True, 3)])
+def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, balance, far, tmp_path):
     from racer_real.training.data import load_split
     from racer_real.training.pipeline import ActorData
     from racer_real.training.recipe import load_recipe
 
     from training_support import write_recipe
 
-    recipe = load_recipe(write_recipe(tmp_path, "count", balance_tasks=balance))
+    recipe = load_recipe(write_recipe(tmp_path, "count", balance_tasks=balance, far_target_repeats=far))
     full = ActorData.build(load_split(store, recipe), recipe.actor(), recipe)
     split = load_split(store, recipe)
     counted = ActorData.build(split, recipe.actor(), recipe, samples=False)  # the supervisor part's data

@@ -12,7 +12,8 @@ SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_
            "finetune_rvt_dagger_control")
 DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
-ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour")
+ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
+              "actor_demos_hour", "actor_demos_far_hour")
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat")  # more epochs of a trained tiny supervisor, in full
 
 
@@ -82,6 +83,8 @@ def test_scratch_overrides_apply_only_to_scratch():
     ({"validation_fraction": 1.5}, "validation_fraction"),
     ({"scratch_overrides": {"actr": {}}}, "scratch_overrides"),
     ({"supervisor_help_repeats": 0}, "supervisor_help_repeats"),
+    ({"far_target_repeats": 0}, "far_target_repeats"),
+    ({"far_target_m": 0.0}, "far_target_m must be > 0"),
 ])
 def test_bad_recipes_name_the_problem(tmp_path, fields, message):
     with pytest.raises(ConfigError, match=message):
