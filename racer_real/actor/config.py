@@ -151,7 +151,8 @@ PRESETS: dict[str, ActorConfig] = {
     "tiny": ActorConfig(
         name="tiny", views=("top", "front", "left"), image_size_px=64, patch_size_px=8, width=128, heads=4,
         per_view_layers=2, joint_layers=2, decoder_channels=16, point_radius_px=0, max_points=6000,
-        rotation_bins_centred=True, train=TrainConfig(steps=3000, batch_size=8, optimizer="adamw", lr=1e-3, warmup_steps=100)),
+        rotation_bins_centred=True,
+        train=TrainConfig(steps=3000, batch_size=8, optimizer="adamw", lr=1e-3, warmup_steps=100)),
     # RVT's MVT: 5 views of 220 px, patch 11, width 512, 4 + 4 layers, 8 heads, decoder 64 channels;
     # RACER's recipe: LAMB, lr 1.5e-3, batch 48 (here per GPU: 6 x 8 GPUs).
     "paper": ActorConfig(

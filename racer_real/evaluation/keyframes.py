@@ -3,8 +3,8 @@
     python -m racer_real.evaluation.keyframes runs/actor data/unseen_demos --json out/keyframes.json
 
 Closed-loop success hides where an actor goes wrong: an episode stops at the first keyframe it
-cannot reach, and a held-out average over all steps is dominated by the easy ones (most keyframes
-lie a few centimetres from the gripper). This asks the checkpoint for every expert step of a store
+cannot reach, and a held-out average over all steps is dominated by the easy ones (the descents,
+grasps and lifts, which start right above or at their target). This asks the checkpoint for every expert step of a store
 the way `augment --mistakes-from` does (the step's recorded observation, the instruction kind its
 recipe trained on) and tables the error per task and keyframe, so a keyframe missed on every scene
 stands out. Record the store with another `--seed` than the training demos to measure unseen scenes;
