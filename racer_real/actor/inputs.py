@@ -49,7 +49,8 @@ class ActorInputs:
     def targets(self, batch: ActorBatch, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
         dev = torch.device(device)
         q = self.cube.to_cube(batch.target_position.to(dev))
-        bins = quat_to_bins(batch.target_quat.cpu().numpy(), self.config.rotation_bins, self.config.rotation_bins_centred)
+        c = self.config
+        bins = quat_to_bins(batch.target_quat.cpu().numpy(), c.rotation_bins, c.rotation_bins_centred)
         return {
             "heatmap": heatmap_targets(q, self.view_matrices.to(dev), self.config.image_size_px,
                                        self.config.heatmap_sigma_px),

@@ -4,11 +4,12 @@
 
 Closed-loop success hides where an actor goes wrong: an episode stops at the first keyframe it
 cannot reach, and a held-out average over all steps is dominated by the easy ones (the descents,
-grasps and lifts, which start right above or at their target). This asks the checkpoint for every expert step of a store
-the way `augment --mistakes-from` does (the step's recorded observation, the instruction kind its
-recipe trained on) and tables the error per task and keyframe, so a keyframe missed on every scene
-stands out. Record the store with another `--seed` than the training demos to measure unseen scenes;
-run it on the training store to tell underfitting (missed there too) from overfitting.
+grasps and lifts, which start right above or at their target). This asks the checkpoint for every
+expert step of a store the way `augment --mistakes-from` does (the step's recorded observation,
+the instruction kind its recipe trained on) and tables the error per task and keyframe, so a
+keyframe missed on every scene stands out. Record the store with another `--seed` than the
+training demos to measure unseen scenes; run it on the training store to tell underfitting
+(missed there too) from overfitting.
 """
 
 from __future__ import annotations
@@ -92,8 +93,8 @@ def format_table(rows: list[dict]) -> str:
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['task']} | {r['keyframe']} | {r['n']} | {r['median_translation_m'] * 100:.1f} cm "
-                     f"| {r['max_translation_m'] * 100:.1f} cm | {r['within_2cm']:.0%} | {r['median_rotation_deg']:.1f}° "
-                     f"| {r['gripper_accuracy']:.0%} |")
+                     f"| {r['max_translation_m'] * 100:.1f} cm | {r['within_2cm']:.0%} "
+                     f"| {r['median_rotation_deg']:.1f}° | {r['gripper_accuracy']:.0%} |")
     return "\n".join(lines)
 
 
@@ -101,7 +102,8 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m racer_real.evaluation.keyframes", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("checkpoint", help="a servable checkpoint folder (backend.yaml), as `serve --checkpoint`")
-    parser.add_argument("store", help="an episode store with expert demos (annotated when the actor reads instructions)")
+    parser.add_argument("store",
+                        help="an episode store with expert demos (annotated when the actor reads instructions)")
     parser.add_argument("--task", action="append", dest="tasks", metavar="TASK", help="only this task (repeatable)")
     parser.add_argument("--episodes", type=int, default=None, help="at most this many episodes per task (default all)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
