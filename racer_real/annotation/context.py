@@ -17,7 +17,8 @@ from racer_real.dataset import Episode, SceneObject, TransitionType
 from racer_real.dataset.schema import waypoint_from_json
 from racer_real.language.heuristic import TransitionChange, describe_change, join_clauses, robot_state_description
 
-APPROACH_ABOVE_M = 0.06  # an open-gripper move ending higher than this above its target is an alignment
+APPROACH_ABOVE_M = 0.06  # a move down ending higher than this above its target is an alignment
+PRESSED_SHAPES = frozenset({"button"})  # objects the gripper pushes with closed fingers and never holds
 Z_WEIGHT = 0.5  # target search: height differences count half (approach poses hover above their target)
 
 
@@ -72,7 +73,8 @@ def _phase(change: TransitionChange, holding: bool, gripper_closed_task: bool, h
     main = max(change.movements, key=lambda m: m.distance_m).direction if change.movements else None
     if holding and held is not None and ("drawer" in held.name or "handle" in held.shape) and main is not None:
         return "pull"  # the drawer expert lets go at the end of the pull: still a pull
-    if change.gripper_changed:
+    # Closing the fingers for a press is getting the pads ready, not a grasp: the move decides.
+    if change.gripper_changed and not (gripper_closed_task and not change.gripper_after_open):
         return "release" if change.gripper_after_open else "grasp"
     if holding and held is not None:
         return "lift" if main == "up" else "carry"
@@ -85,8 +87,10 @@ def _phase(change: TransitionChange, holding: bool, gripper_closed_task: bool, h
 
 def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[StepContext]:
     targets = goal_objects(episode.goal, objects)
-    never_opens = all(not s.gripper_open for s in episode.steps) and all(
-        s.action is None or not s.action.gripper_open for s in episode.steps)
+    # Buttons are pressed with closed fingers: the first close is no grasp, nothing is ever held.
+    never_opens = all(o.shape in PRESSED_SHAPES for o in targets) or (
+        all(not s.gripper_open for s in episode.steps) and all(
+            s.action is None or not s.action.gripper_open for s in episode.steps))
     contexts: list[StepContext] = []
     held: SceneObject | None = None
     prev_state: Waypoint | None = None
@@ -118,7 +122,8 @@ def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[St
             target = nearest(action.position, targets, exclude=held if phase in ("carry", "release") else None)
             if phase in ("lift", "pull"):
                 target = held
-            if phase == "approach" and target is not None and action.position[2] > target.position[2] + APPROACH_ABOVE_M:
+            if phase in ("approach", "press") and target is not None and \
+                    action.position[2] > target.position[2] + APPROACH_ABOVE_M:
                 phase = "align"  # still well above the target: lining up, not reaching it yet
             if step.transition_type is TransitionType.INTERMEDIATE or (phase == "release" and not holding):
                 phase = "reposition"  # backing off to try again, whatever the motion's direction

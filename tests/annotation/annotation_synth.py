@@ -44,3 +44,20 @@ def fruit_episode(catastrophic: bool = False) -> Episode:
     info = EpisodeInfo(task="pick_and_place_fruit", goal="put the apple in the blue bowl", seed=3,
                        scene_objects=OBJECTS, parent_id="episode_000000")
     return Episode(info=info, steps=tuple(steps), episode_id="episode_000001")
+
+
+BUTTONS = (SceneObject(name="red button", colour="red", shape="button", position=(0.45, -0.10, 0.042)),
+           SceneObject(name="green button", colour="green", shape="button", position=(0.52, 0.08, 0.042)))
+
+
+def button_episode() -> Episode:
+    """Open at home -> close above the red button -> press -> back off -> over the green one -> press -> back off.
+
+    As the push_buttons expert records it: the first action closes the fingers on the way down."""
+    red_up, red_in = wp((0.45, -0.10, 0.111), False), wp((0.45, -0.10, 0.042), False, True)
+    green_up, green_in = wp((0.52, 0.08, 0.111), False), wp((0.52, 0.08, 0.042), False, True)
+    path = [wp((0.31, 0.0, 0.49), True), red_up, red_in, red_up, green_up, green_in, green_up]
+    steps = [_step(a, b) for a, b in zip(path, path[1:])] + [_step(path[-1], None)]
+    info = EpisodeInfo(task="push_buttons", goal="push the red button, then the green button", seed=4,
+                       scene_objects=BUTTONS, parent_id="episode_000002")
+    return Episode(info=info, steps=tuple(steps), episode_id="episode_000003")

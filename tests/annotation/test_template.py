@@ -2,7 +2,7 @@
 
 import collections
 
-from annotation_synth import OBJECTS, fruit_episode
+from annotation_synth import BUTTONS, OBJECTS, button_episode, fruit_episode
 
 from racer_real.annotation.context import step_contexts
 from racer_real.annotation.template import annotate_template
@@ -34,6 +34,26 @@ def test_every_field_of_every_step_is_filled_and_consistent():
     assert labels[2].simple == "grasp the apple" and read_instruction(labels[2].rich).gripper == "close"
     assert labels[5].simple == "release the apple" and "bowl" in labels[5].rich
     assert labels[2].heuristic == "move down significantly and close the gripper allowing collisions"
+
+
+def test_buttons_are_pressed_never_held():
+    # The expert closes the fingers on its way to the first button: that is no grasp, so nothing is
+    # "in the hand" and the move to the second button is no carry (the oracle once said "bring the
+    # red button over to the green button", and the actor went back to the red one).
+    episode = button_episode()
+    contexts = step_contexts(episode, BUTTONS)
+    labels = annotate_template(contexts, BUTTONS, seed=0, episode_key=episode.episode_id)
+    assert [c.phase for c in contexts] == ["align", "press", "back_off", "align", "press", "back_off", "done"]
+    assert all(c.held is None for c in contexts)
+    assert [lab.simple for lab in labels[:5]] == ["move to the red button", "press the red button", "move up",
+                                                   "move to the green button", "press the green button"]
+    for seed in range(20):
+        for ctx, lab in zip(contexts, annotate_template(contexts, BUTTONS, seed=seed, episode_key="e")):
+            assert problems(ctx, BUTTONS, lab.simple, lab.rich, lab.rich_no_failure_analysis) == []
+            assert not any(w in lab.rich for w in ("hand", "held", "grasp", "grab", "carry", "bring the red")), lab.rich
+            first_named = min((b for b in BUTTONS if b.name in lab.rich), key=lambda b: lab.rich.index(b.name),
+                              default=None)
+            assert ctx.status == "done" or first_named == ctx.target, (ctx.phase, lab.rich)
 
 
 def test_catastrophic_step_asks_for_help():
