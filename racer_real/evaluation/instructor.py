@@ -67,6 +67,7 @@ class ExpertInstructor:
             ScriptedExpertConfig(reach_tolerance_m=metres, reach_tolerance_deg=degrees), scenario_path)
         self._station = None
         self._sim_episode = None
+        self._scene_objects: tuple = ()  # where the objects were when the episode began
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
         self._moved = False  # a motion ran since the last instruction (a held step is asked again as is)
@@ -77,6 +78,10 @@ class ExpertInstructor:
         """A new episode in `environment` (a `SimEnvironment`)."""
         self._station = environment.station
         self._sim_episode = environment.sim_episode()
+        # Labelled with the objects where they were at the start, as the recorder stores them for
+        # `annotate`: every step re-labels the whole history, and with the objects where they are
+        # now, a grasp recomputed once its item is up at the shelf "held" the shelf instead.
+        self._scene_objects = tuple(self._station.task.scene_objects(self._station))
         self._history, self._asked, self._moved, self._asked_again = [], None, False, False
         self._reach = _ReachCounts()
 
@@ -112,7 +117,7 @@ class ExpertInstructor:
 
     # ---------------------------------------------------------------- internals
     def _objects(self):
-        return tuple(self._station.task.scene_objects(self._station))
+        return self._scene_objects
 
     def _texts(self, observation: Observation, goal: str) -> tuple[str, str] | None:
         """(rich, simple) instruction of the expert's next move from `observation`; None when the

@@ -98,3 +98,31 @@ def test_a_grasp_turned_half_a_turn_about_its_approach_axis_counts_as_reached():
     assert oracle.expert.reached(turned(180.0), target)  # the parallel gripper's symmetry
     assert not oracle.expert.reached(turned(90.0), target) and not oracle.expert.reached(turned(30.0), target)
     oracle.close()
+
+
+def test_the_release_names_the_carried_item_not_the_shelf_it_goes_on():
+    # The oracle re-labels the whole history every step. It once did so with the objects where they
+    # are now: the grasp, recomputed with the item already up at the shelf, found the shelf nearer
+    # and "held" it, so the release said "let the bottom shelf rest in the soup can". It labels with
+    # the objects where they were when the episode began, as the recorder's episodes store them.
+    station = DrakeStation(load_scenario(None), task="put_item_on_shelf", seed=0)
+    station.reset(seed=0)
+    env = SimEnvironment(station, episode_id="instructor-shelf")
+    oracle = ExpertInstructor("oracle")
+    oracle.start(env)
+    item, shelf = (o.name for o in oracle._objects() if o.name in env.goal)  # goal: put ITEM on the SHELF
+    names = [o.name for o in station.task.scene_objects(station)]
+    releases = []
+    for _ in range(8):
+        obs = env.observe()
+        text = oracle.before_step(obs, env.goal)
+        if text is None:
+            break
+        if read_instruction(text, names).gripper == "open":
+            releases.append(text)
+        station.arm.execute(oracle._asked)
+        oracle.executed(obs, oracle._asked)
+    assert station.task_success() and releases
+    for text in releases:
+        assert text.index(item) < text.index(shelf), text
+    oracle.close()
