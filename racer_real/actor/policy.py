@@ -64,12 +64,10 @@ class ActorPolicy:
 
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
                  device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
-                 augmentations: int = 1, least_turn: bool = False, augment_rotation: bool = True):
+                 augmentations: int = 1, least_turn: bool = False):
         """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
         (median position, mean rotation); gripper and collision stay the plain answer's.
-        `augment_rotation` False: the copies vote on the position only and the rotation stays the
-        plain answer's (an actor whose yaw leans on its prior pulls the turned copies' mean towards it).
         `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
         is nearer the arm's current orientation; off, the model's own answer."""
         if (config.stage_two is None) != (stage_two is None):
@@ -78,7 +76,6 @@ class ActorPolicy:
             raise ConfigError(f"augmentations must be >= 1 (1 = none), got {augmentations}")
         self.augmentations = augmentations
         self.least_turn = least_turn
-        self.augment_rotation = augment_rotation
         self.config = config
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
@@ -90,7 +87,7 @@ class ActorPolicy:
     def from_checkpoint(cls, directory: str | Path, device: str | torch.device = "cpu",
                         language: LanguageEncoder | None = None,
                         language_cache_dir: str | Path | None = None, augmentations: int = 1,
-                        least_turn: bool = False, augment_rotation: bool = True) -> "ActorPolicy":
+                        least_turn: bool = False) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
         stage_two = None
         if config.stage_two is not None:
@@ -100,7 +97,7 @@ class ActorPolicy:
                                   f"{Path(directory) / CONFIG} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
-        return cls(config, model, language, device, stage_two, augmentations, least_turn, augment_rotation)
+        return cls(config, model, language, device, stage_two, augmentations, least_turn)
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -156,8 +153,8 @@ class ActorPolicy:
         combined = []
         for w, p, q in zip(plain, positions, rotations):
             position = np.median(np.concatenate([w.position[None], p]), axis=0)
-            quat = mean_rotation(w.quat_xyzw, q).as_quat() if self.augment_rotation else w.quat_xyzw
-            combined.append(dataclasses.replace(w, position=position, quat_xyzw=quat))
+            combined.append(dataclasses.replace(w, position=position,
+                                                quat_xyzw=mean_rotation(w.quat_xyzw, q).as_quat()))
         return combined
 
     def _refine(self, observations, goals, instructions, waypoints: list[Waypoint]) -> list[Waypoint]:

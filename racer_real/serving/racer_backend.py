@@ -13,7 +13,6 @@ the instruction, as it did in training (`instruction_field: none`).
     supervisor: supervisor  # "" for an actor-only checkpoint
     device: auto            # auto = cuda when available
     actor_augmentations: 1  # > 1: test-time augmentation of the actor (ActorPolicy), that many passes
-    actor_augment_rotation: true  # false: the passes vote on the position only, the rotation is the plain one
     actor_least_turn: true  # each rotation or its half turn, whichever turns the wrist less (train writes
                             # true for actors trained on half-turn labels; absent: false, the plain answer)
 """
@@ -46,7 +45,6 @@ class RacerBackendConfig:
     camera_height_px: int = 480
     actor_augmentations: int = 1  # ActorPolicy's test-time augmentation: 1 = the plain answer only
     actor_least_turn: bool = False  # ActorPolicy's least_turn: the half turn nearer the arm's orientation
-    actor_augment_rotation: bool = True  # ActorPolicy's augment_rotation: the copies vote on the rotation too
 
     def __post_init__(self):
         if self.actor_augmentations < 1:
@@ -80,8 +78,7 @@ class RacerBackend(PolicyBackend):
         device = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
         actor = ActorPolicy.from_checkpoint(root / config.actor, device=device,
                                             augmentations=config.actor_augmentations,
-                                            least_turn=config.actor_least_turn,
-                                            augment_rotation=config.actor_augment_rotation)
+                                            least_turn=config.actor_least_turn)
         supervisor = None
         if config.supervisor:
             supervisor = Supervisor.from_pretrained(root / config.supervisor)

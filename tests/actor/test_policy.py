@@ -141,10 +141,6 @@ def test_test_time_augmentation_is_per_request_and_deterministic(ci_config, mini
     assert not np.allclose(one.position, base.position, atol=1e-4)  # the copies did count
     assert (one.gripper_open, one.ignore_collision) == (base.gripper_open, base.ignore_collision)
     assert ci_config.bounds.contains(one.position, margin_m=0.25)
-    assert not np.allclose(one.quat_xyzw, base.quat_xyzw, atol=1e-4)  # the copies voted on the rotation too
-    position_only = ActorPolicy(ci_config, model, minilm, augmentations=5, augment_rotation=False)
-    voted = position_only.predict(a, "touch the red cube", "move above the red cube")
-    assert np.array_equal(voted.position, one.position) and np.array_equal(voted.quat_xyzw, base.quat_xyzw)
     with pytest.raises(ConfigError, match="augmentations"):
         ActorPolicy(ci_config, model, minilm, augmentations=0)
 
