@@ -63,6 +63,14 @@ def variation_for_goal(task, text: str):
     return max(found, key=lambda v: len(v.goal)) if found else None
 
 
+def _acts_on_scene(keyframe: Waypoint, previous: Waypoint | None) -> bool:
+    """The gripper opens or closes there, or it moves down into contact (collisions allowed)."""
+    if previous is None:
+        return False
+    return keyframe.gripper_open != previous.gripper_open or (
+        keyframe.ignore_collision and keyframe.position[2] < previous.position[2])
+
+
 @dataclasses.dataclass
 class _Plan:
     """One episode's expert plan in the backend's twin."""
@@ -167,10 +175,14 @@ class ScriptedExpertBackend(PolicyBackend):
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never
         backwards). First, not furthest: plans revisit poses (above a button before and after pressing
-        it), and jumping to the last visit would skip the press."""
+        it), and jumping to the last visit would skip the press. Nor past a keyframe that acts on the
+        scene (a grasp, a place, a press): an arm still above the button it was told to press stands
+        where the back-off ends, yet nothing was pressed."""
         for j in range(plan.next_index, len(plan.keyframes)):
             if self.reached(obs, plan.keyframes[j]):
                 plan.next_index = j + 1
+                return
+            if _acts_on_scene(plan.keyframes[j], plan.keyframes[j - 1] if j > 0 else None):
                 return
 
     def _change_goal(self, plan: _Plan, goal: str) -> str:

@@ -126,3 +126,29 @@ def test_the_release_names_the_carried_item_not_the_shelf_it_goes_on():
     for text in releases:
         assert text.index(item) < text.index(shelf), text
     oracle.close()
+
+
+def test_a_press_left_undone_is_asked_again_not_skipped():
+    # Above a button before and after its press the arm stands at the same pose: an arm that stays up
+    # there instead of pressing has "reached" the back-off keyframe, and the oracle once went past the
+    # unpressed button (and, with nothing left to say, the actor got the bare goal for the rest).
+    station = DrakeStation(load_scenario(None), task="push_buttons", seed=0)
+    station.reset(seed=0)
+    env = SimEnvironment(station, episode_id="instructor-press")
+    oracle = ExpertInstructor("oracle")
+    oracle.start(env)
+    names = [o.name for o in oracle._objects()]
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    above = oracle._asked
+    station.arm.execute(above)
+    oracle.executed(obs, above)
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    press = oracle._asked
+    assert press.position[2] < above.position[2] - 0.05
+    oracle.executed(obs, above)  # told to press, it stayed where it was
+    text = oracle.before_step(env.observe(), env.goal)
+    assert np.array_equal(oracle._asked.position, press.position), text
+    assert "down" in read_instruction(text, names).directions and "press" in text.lower()
+    oracle.close()
