@@ -88,7 +88,7 @@ def _phase(change: TransitionChange, holding: bool, gripper_closed_task: bool, h
 def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[StepContext]:
     targets = goal_objects(episode.goal, objects)
     # Buttons are pressed with closed fingers: the first close is no grasp, nothing is ever held.
-    never_opens = all(o.shape in PRESSED_SHAPES for o in targets) or (
+    closed_gripper_task = all(o.shape in PRESSED_SHAPES for o in targets) or (
         all(not s.gripper_open for s in episode.steps) and all(
             s.action is None or not s.action.gripper_open for s in episode.steps))
     contexts: list[StepContext] = []
@@ -118,7 +118,7 @@ def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[St
         if status in ("catastrophic", "done"):
             phase, target = ("help" if status == "catastrophic" else "done"), held or nearest(state.position, targets)
         else:
-            phase = _phase(change, holding, never_opens, held)
+            phase = _phase(change, holding, closed_gripper_task, held)
             target = nearest(action.position, targets, exclude=held if phase in ("carry", "release") else None)
             if phase in ("lift", "pull"):
                 target = held
@@ -129,7 +129,7 @@ def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[St
                 phase = "reposition"  # backing off to try again, whatever the motion's direction
         # Only executed expert actions change what is held: a perturbation step describes the expert's
         # action, but the mistake was executed instead.
-        if phase == "grasp" and not never_opens and step.transition_type is not TransitionType.PERTURBATION:
+        if phase == "grasp" and not closed_gripper_task and step.transition_type is not TransitionType.PERTURBATION:
             held = target
         contexts.append(StepContext(
             index=i, transition_type=step.transition_type, status=status, state=state, action=action, change=change,
