@@ -18,7 +18,6 @@ from racer_real.dataset.schema import waypoint_from_json
 from racer_real.language.heuristic import TransitionChange, describe_change, join_clauses, robot_state_description
 
 APPROACH_ABOVE_M = 0.06  # a move down ending higher than this above its target is an alignment
-PRESSED_SHAPES = frozenset({"button"})  # objects the gripper pushes with closed fingers and never holds
 Z_WEIGHT = 0.5  # target search: height differences count half (approach poses hover above their target)
 
 
@@ -85,21 +84,26 @@ def _phase(change: TransitionChange, holding: bool, gripper_closed_task: bool, h
     return {"down": "approach", "up": "retreat"}.get(main, "align")
 
 
+def _described_action(step) -> Waypoint | None:
+    """The action a step's instruction is about: on a perturbation step, the expert's it replaced."""
+    if step.transition_type is TransitionType.PERTURBATION and "expert_action" in step.meta:
+        return waypoint_from_json(step.meta["expert_action"])
+    return step.action
+
+
 def step_contexts(episode: Episode, objects: tuple[SceneObject, ...]) -> list[StepContext]:
     targets = goal_objects(episode.goal, objects)
-    # Buttons are pressed with closed fingers: the first close is no grasp, nothing is ever held.
-    closed_gripper_task = all(o.shape in PRESSED_SHAPES for o in targets) or (
-        all(not s.gripper_open for s in episode.steps) and all(
-            s.action is None or not s.action.gripper_open for s in episode.steps))
+    # No action ever opens the gripper (pressing buttons, pushing a drawer shut): the fingers close
+    # on the way to the first target without grasping it, and nothing is ever held.
+    actions = [_described_action(s) for s in episode.steps]
+    closed_gripper_task = all(a is None or not a.gripper_open for a in actions)
     contexts: list[StepContext] = []
     held: SceneObject | None = None
     prev_state: Waypoint | None = None
     for i, step in enumerate(episode.steps):
         collided = episode.steps[i - 1].action.ignore_collision if i > 0 and episode.steps[i - 1].action else False
         state = Waypoint.from_pose(step.X_BaseEE, step.gripper_open, collided)
-        action = step.action
-        if step.transition_type is TransitionType.PERTURBATION and "expert_action" in step.meta:
-            action = waypoint_from_json(step.meta["expert_action"])
+        action = actions[i]
         prev_type = episode.steps[i - 1].transition_type if i > 0 else None
         if step.transition_type is TransitionType.CATASTROPHIC:
             status = "catastrophic"

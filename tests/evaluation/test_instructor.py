@@ -14,9 +14,9 @@ from racer_real.station import DrakeStation, load_scenario
 TASK, SEED = "pick_and_place_fruit", 0  # banana -> green tray, 5 expert motions
 
 
-def _started(mode: str, episode_id: str):
-    """The twin at the test episode and an instructor of `mode` started on it."""
-    station = DrakeStation(load_scenario(None), task=TASK, seed=0)
+def _started(mode: str, episode_id: str, task: str = TASK):
+    """The twin at the test episode of `task` and an instructor of `mode` started on it."""
+    station = DrakeStation(load_scenario(None), task=task, seed=0)
     station.reset(seed=SEED)
     env = SimEnvironment(station, episode_id=episode_id)
     instructor = ExpertInstructor(mode)
@@ -105,11 +105,7 @@ def test_the_release_names_the_carried_item_not_the_shelf_it_goes_on():
     # are now: the grasp, recomputed with the item already up at the shelf, found the shelf nearer
     # and "held" it, so the release said "let the bottom shelf rest in the soup can". It labels with
     # the objects where they were when the episode began, as the recorder's episodes store them.
-    station = DrakeStation(load_scenario(None), task="put_item_on_shelf", seed=0)
-    station.reset(seed=0)
-    env = SimEnvironment(station, episode_id="instructor-shelf")
-    oracle = ExpertInstructor("oracle")
-    oracle.start(env)
+    station, env, oracle = _started("oracle", "instructor-shelf", task="put_item_on_shelf")
     item, shelf = (o.name for o in oracle._objects() if o.name in env.goal)  # goal: put ITEM on the SHELF
     names = [o.name for o in station.task.scene_objects(station)]
     releases = []
@@ -132,11 +128,7 @@ def test_a_press_left_undone_is_asked_again_not_skipped():
     # Above a button before and after its press the arm stands at the same pose: an arm that stays up
     # there instead of pressing has "reached" the back-off keyframe, and the oracle once went past the
     # unpressed button (and, with nothing left to say, the actor got the bare goal for the rest).
-    station = DrakeStation(load_scenario(None), task="push_buttons", seed=0)
-    station.reset(seed=0)
-    env = SimEnvironment(station, episode_id="instructor-press")
-    oracle = ExpertInstructor("oracle")
-    oracle.start(env)
+    station, env, oracle = _started("oracle", "instructor-press", task="push_buttons")
     names = [o.name for o in oracle._objects()]
     obs = env.observe()
     oracle.before_step(obs, env.goal)
