@@ -16,7 +16,7 @@ import numpy as np
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorSample, sample_from_observation, stage_two_sample
 from racer_real.contracts import Observation, Waypoint
-from racer_real.dataset.schema import Episode, Step
+from racer_real.dataset.schema import Episode, Step, TransitionType
 from racer_real.dataset.store import EpisodeStore
 from racer_real.errors import DatasetError
 from racer_real.training.recipe import Recipe
@@ -88,10 +88,17 @@ class ImitatedStep:
 
 
 def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
-    """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction."""
+    """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction
+    (with `expert_steps_once`, not the expert steps of an episode whose demo is among `episodes`)."""
+    present = {e.episode_id for e in episodes if e.episode_id} if recipe.expert_steps_once else set()
+
+    def imitated(episode, step) -> bool:
+        if step.action is None or step.transition_type.value not in recipe.transitions:
+            return False
+        return not (step.transition_type is TransitionType.EXPERT and episode.info.parent_id in present)
+
     return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field), episode.task)
-            for episode in episodes for step in episode.steps
-            if step.action is not None and step.transition_type.value in recipe.transitions]
+            for episode in episodes for step in episode.steps if imitated(episode, step)]
 
 
 def balance_tasks(items: list, tasks: list[str]) -> list:

@@ -52,6 +52,11 @@ class Recipe:
     # (`python -m racer_real.evaluation.keyframes` shows the difference per keyframe).
     far_target_repeats: int = 1
     far_target_m: float = 0.08
+    # An augmented episode replays its demo's expert steps around the mistake and the recovery. With
+    # the demos in the same store (e.g. `dataset merge` of the augmentation into the demos), imitate
+    # those steps once, from the demo, and only the augmentation's own steps from the augmented
+    # episode: the few augmented scenes do not outweigh the demos', nor fill the memory twice.
+    expert_steps_once: bool = False
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1

@@ -72,3 +72,23 @@ def test_repeat_help_repeats_only_the_catastrophic_samples():
     assert repeat_help(samples, 1) == samples
     repeated = repeat_help(samples, 3)
     assert len(repeated) == 8 and [sum(r is s for r in repeated) for s in samples] == [1, 3, 1, 3]
+
+
+@pytest.mark.parametrize("once", [False, True])
+def test_expert_steps_of_an_augmented_episode_are_imitated_once_when_its_demo_is_there(once, tmp_path):
+    import dataclasses
+
+    from racer_real.training.data import imitated_steps
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import episode, write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "once", expert_steps_once=once))
+    demo = dataclasses.replace(episode(2, "grasp_cube"), episode_id="episode_000002")  # above, down, grasp
+    child = episode(3, "grasp_cube")  # above, perturbation, recovery, grasp
+    child = dataclasses.replace(child, info=dataclasses.replace(child.info, parent_id=demo.episode_id),
+                                episode_id="episode_000007")
+    kinds = [s.step.transition_type.value for s in imitated_steps([demo, child], recipe)]
+    assert kinds == ["expert"] * 3 + (["recovery"] if once else ["expert", "recovery", "expert"])
+    # an augmented episode whose demo is elsewhere (a store of augmentations only) keeps all its steps
+    assert len(imitated_steps([child], recipe)) == 3
