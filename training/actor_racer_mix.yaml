@@ -7,7 +7,10 @@
 #   python -m racer_real.annotate data/aug800
 #   python -m racer_real.dataset merge data/aug800 --into data/mix800
 #   python -m racer_real.train data/mix800 --out runs/actor_racer_mix --recipe training/actor_racer_mix.yaml
-# Measured (2-core AMD EPYC VM; 94 drawer demos + 35 of each other task augmented): 63.7 min,
+# The measured store augmented part of the demos: the first 94 drawer demos (an interrupted run of
+# the command above) and the first 35 of each other task, through a store of symlinks to them
+# (store.json copied, episode folders linked under their own names) augmented into its own --out.
+# Measured (2-core AMD EPYC VM): 63.7 min,
 # oracle-instructed with actor_augmentations: 16, 40 per task: 40/12/18/10 = 50.0% (docs/training.md).
 name: actor_racer_mix
 actor_config: actor_tiny.yaml
