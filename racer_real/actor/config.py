@@ -19,6 +19,11 @@ LANGUAGE_ENCODERS = ("minilm", "t5")
 OPTIMIZERS = ("adamw", "lamb")
 
 
+# What a two-stage actor's second stage answers when served (ActorPolicy, backend.yaml): the pose
+# (RVT-2), or only the position or only the rotation, the other staying stage one's.
+STAGE_TWO_ANSWERS = ("pose", "position", "rotation")
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class TrainConfig:
     """The training recipe (RVT/RACER: LAMB, warm-up + cosine decay, SE(3) augmentation)."""

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_points
 from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint
-from racer_real.actor.config import ActorConfig
+from racer_real.actor.config import STAGE_TWO_ANSWERS, ActorConfig
 from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
 from racer_real.actor.decode import decode_rotation, decode_translation
 from racer_real.actor.inputs import ActorInputs
@@ -64,18 +64,30 @@ class ActorPolicy:
 
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
                  device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
-                 augmentations: int = 1, least_turn: bool = False):
+                 augmentations: int = 1, least_turn: bool = False, stage_two_answers: str = "pose",
+                 stage_two_max_shift_m: float = 0.0):
         """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
         (median position, mean rotation); gripper and collision stay the plain answer's.
         `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
-        is nearer the arm's current orientation; off, the model's own answer."""
+        is nearer the arm's current orientation; off, the model's own answer.
+        `stage_two_answers`: what a two-stage actor's second stage answers, "pose" (position and
+        rotation, RVT-2), "position" or "rotation" (the other stays stage one's).
+        `stage_two_max_shift_m` > 0: stage two's position stands only within this distance of stage
+        one's on every axis (it was trained on crops this far off at most; further is no refinement
+        but a guess from the crop's edge), else stage one's position stays."""
         if (config.stage_two is None) != (stage_two is None):
             raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
         if augmentations < 1:
             raise ConfigError(f"augmentations must be >= 1 (1 = none), got {augmentations}")
         self.augmentations = augmentations
         self.least_turn = least_turn
+        if stage_two_answers not in STAGE_TWO_ANSWERS:
+            raise ConfigError(f"stage_two_answers must be one of {STAGE_TWO_ANSWERS}, got {stage_two_answers!r}")
+        self.stage_two_answers = stage_two_answers
+        if stage_two_max_shift_m < 0:
+            raise ConfigError(f"stage_two_max_shift_m must be >= 0 (0 = no limit), got {stage_two_max_shift_m}")
+        self.stage_two_max_shift_m = stage_two_max_shift_m
         self.config = config
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
@@ -87,7 +99,8 @@ class ActorPolicy:
     def from_checkpoint(cls, directory: str | Path, device: str | torch.device = "cpu",
                         language: LanguageEncoder | None = None,
                         language_cache_dir: str | Path | None = None, augmentations: int = 1,
-                        least_turn: bool = False) -> "ActorPolicy":
+                        least_turn: bool = False, stage_two_answers: str = "pose",
+                        stage_two_max_shift_m: float = 0.0) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
         stage_two = None
         if config.stage_two is not None:
@@ -97,7 +110,8 @@ class ActorPolicy:
                                   f"{Path(directory) / CONFIG} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
-        return cls(config, model, language, device, stage_two, augmentations, least_turn)
+        return cls(config, model, language, device, stage_two, augmentations, least_turn, stage_two_answers,
+                   stage_two_max_shift_m)
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -158,7 +172,8 @@ class ActorPolicy:
         return combined
 
     def _refine(self, observations, goals, instructions, waypoints: list[Waypoint]) -> list[Waypoint]:
-        """Stage two: position and rotation again from a crop around each first-stage position."""
+        """Stage two: position and rotation (or the one `stage_two_answers` names) again from a crop
+        around each first-stage position."""
         c = self.config.stage_two
         crops = [stage_two_sample(o, g, i, _NO_TARGET, w.position, self.config.bounds, c, training=False)
                  for o, g, i, w in zip(observations, goals, instructions, waypoints)]
@@ -171,5 +186,10 @@ class ActorPolicy:
         refined = list(waypoints)
         for k, f in zip(todo, fine):
             centre = stage_two_centre(waypoints[k].position, self.config.bounds)
-            refined[k] = dataclasses.replace(waypoints[k], position=f.position + centre, quat_xyzw=f.quat_xyzw)
+            fine_position = f.position + centre
+            shift = np.abs(fine_position - waypoints[k].position).max()
+            trusted = self.stage_two_max_shift_m <= 0 or shift <= self.stage_two_max_shift_m
+            position = fine_position if self.stage_two_answers != "rotation" and trusted else waypoints[k].position
+            quat = f.quat_xyzw if self.stage_two_answers != "position" else waypoints[k].quat_xyzw
+            refined[k] = dataclasses.replace(waypoints[k], position=position, quat_xyzw=quat)
         return refined

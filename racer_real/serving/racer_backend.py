@@ -15,6 +15,9 @@ the instruction, as it did in training (`instruction_field: none`).
     actor_augmentations: 1  # > 1: test-time augmentation of the actor (ActorPolicy), that many passes
     actor_least_turn: true  # each rotation or its half turn, whichever turns the wrist less (train writes
                             # true for actors trained on half-turn labels; absent: false, the plain answer)
+    actor_stage_two_answers: pose   # what a two-stage actor's stage two answers: pose (RVT-2),
+                                    # position or rotation (the other stays stage one's)
+    actor_stage_two_max_shift_m: 0  # > 0: stage two's position only within this of stage one's per axis
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import logging
 import time
 from pathlib import Path
 
+from racer_real.actor.config import STAGE_TWO_ANSWERS
 from racer_real.config import load_dataclass, to_plain
 from racer_real.contracts import Waypoint
 from racer_real.errors import ConfigError
@@ -45,10 +49,15 @@ class RacerBackendConfig:
     camera_height_px: int = 480
     actor_augmentations: int = 1  # ActorPolicy's test-time augmentation: 1 = the plain answer only
     actor_least_turn: bool = False  # ActorPolicy's least_turn: the half turn nearer the arm's orientation
+    actor_stage_two_answers: str = "pose"  # ActorPolicy's stage_two_answers: pose, position or rotation
+    actor_stage_two_max_shift_m: float = 0.0  # ActorPolicy's stage_two_max_shift_m: 0 = no limit
 
     def __post_init__(self):
         if self.actor_augmentations < 1:
             raise ConfigError(f"actor_augmentations must be >= 1 (1 = none), got {self.actor_augmentations}")
+        if self.actor_stage_two_answers not in STAGE_TWO_ANSWERS:
+            raise ConfigError(f"actor_stage_two_answers must be one of {STAGE_TWO_ANSWERS}, "
+                              f"got {self.actor_stage_two_answers!r}")
         if self.kind != BACKEND_KIND:
             raise ConfigError(f"RacerBackendConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
         if not self.actor:
@@ -78,7 +87,9 @@ class RacerBackend(PolicyBackend):
         device = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
         actor = ActorPolicy.from_checkpoint(root / config.actor, device=device,
                                             augmentations=config.actor_augmentations,
-                                            least_turn=config.actor_least_turn)
+                                            least_turn=config.actor_least_turn,
+                                            stage_two_answers=config.actor_stage_two_answers,
+                                            stage_two_max_shift_m=config.actor_stage_two_max_shift_m)
         supervisor = None
         if config.supervisor:
             supervisor = Supervisor.from_pretrained(root / config.supervisor)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
 
 from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint, load_train_state, save_checkpoint
 from racer_real.actor.config import ActorConfig
@@ -221,12 +222,26 @@ def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
     logger.info("seeded %s with the sim actor of %s (step %d)", actor_dir, sim_dir, sim_step)
 
 
+def _adopt_stage_one(config: ActorConfig, actor_dir: Path) -> None:
+    """A one-stage actor in `actor_dir` trained with exactly this stage one's config becomes this
+    run's stage one (its config now names the stage two), so only stage two trains: a copy of a
+    trained actor's folder gets its second stage without retraining the first."""
+    if not (actor_dir / CONFIG).is_file():
+        return
+    saved = load_yaml_file(ActorConfig, actor_dir / CONFIG)
+    if saved.stage_two is None and saved == dataclasses.replace(config, stage_two=None):
+        atomic_write_text(actor_dir / CONFIG, yaml.safe_dump(to_plain(config), sort_keys=False))
+        logger.info("%s holds this recipe's stage one: keeping it, training stage two on top", actor_dir)
+
+
 def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: RacerCheckpoint, sim, stop_after,
                  progress):
     """Stage one, then a two-stage actor's stage two, on one step count (stage two's follow stage one's)."""
     stages = [(config, out.actor_dir)]
     if config.stage_two is not None:
         stages.append((config.stage_two, out.actor_dir / STAGE_TWO_DIR))
+        if _rank() == 0:
+            _adopt_stage_one(config, out.actor_dir)
     states = [load_train_state(directory) for _, directory in stages]
     if sim is not None and _rank() == 0:
         sources = (sim.actor_dir, sim.actor_dir / STAGE_TWO_DIR)
@@ -251,6 +266,8 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
         samples = data.train if index == 0 else None
         for stop in stops:
             if samples is None:  # built only when stage two trains: a cloud per step at its finer voxel
+                # (each step once: repeating the far approaches and balancing the tasks as stage one
+                # does measured worse at 3000 steps, docs/training.md)
                 samples = stage_two_samples(data.train_steps, config)
             result = train_actor(stage_config, samples, directory, language_encoder=encoder, resume=True,
                                  stop_after=stop, progress=progress)

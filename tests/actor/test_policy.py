@@ -95,7 +95,7 @@ def test_stage_two_sample_is_the_cloud_around_the_centre_moved_to_the_origin(ci_
                             training=False) is None
 
 
-def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, minilm):
+def test_two_stage_policy_takes_position_and_rotation_from_stage_two_or_one_of_them(ci_config, minilm):
     config = _two_stage(ci_config)
     torch.manual_seed(0)
     first = MultiViewTransformer(config, minilm.dim)
@@ -113,6 +113,19 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two(ci_config, 
     assert np.allclose(refined.position, expected.position + centre, atol=1e-5)
     assert np.allclose(refined.quat_xyzw, expected.quat_xyzw)
     assert (refined.gripper_open, refined.ignore_collision) == (coarse.gripper_open, coarse.ignore_collision)
+    assert not np.allclose(coarse.quat_xyzw, expected.quat_xyzw, atol=1e-3)  # the checks below can fail
+    rotation = ActorPolicy(config, first, minilm, stage_two=second, stage_two_answers="rotation").predict(obs, "g", "i")
+    assert np.array_equal(rotation.position, coarse.position) and np.allclose(rotation.quat_xyzw, expected.quat_xyzw)
+    position = ActorPolicy(config, first, minilm, stage_two=second, stage_two_answers="position").predict(obs, "g", "i")
+    assert np.allclose(position.position, refined.position) and np.array_equal(position.quat_xyzw, coarse.quat_xyzw)
+    shift = np.abs(refined.position - coarse.position).max()
+    assert shift > 1e-4  # stage two moved it: the two checks below tell the limit apart
+    held = ActorPolicy(config, first, minilm, stage_two=second, stage_two_max_shift_m=shift / 2).predict(obs, "g", "i")
+    assert np.array_equal(held.position, coarse.position) and np.allclose(held.quat_xyzw, expected.quat_xyzw)
+    let = ActorPolicy(config, first, minilm, stage_two=second, stage_two_max_shift_m=shift * 2).predict(obs, "g", "i")
+    assert np.allclose(let.position, refined.position)
+    with pytest.raises(ConfigError, match="stage_two_answers"):
+        ActorPolicy(config, first, minilm, stage_two=second, stage_two_answers="heatmap")
     with pytest.raises(ConfigError, match="stage-two model"):
         ActorPolicy(config, first, minilm)
 

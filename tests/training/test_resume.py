@@ -75,9 +75,12 @@ def test_parts_at_once_the_last_to_finish_sees_the_other_and_makes_it_servable(s
     assert {"actor", "supervisor"} <= set(card["wall_time_s"])
 
 
+STAGE_TWO = {**ci_actor(steps=4), "name": "ci_stage_two", "voxel_m": 0.005,
+             "bounds_lower": [-0.1, -0.1, -0.1], "bounds_upper": [0.1, 0.1, 0.1]}
+
+
 def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(store, tmp_path):
-    stage_two = {**ci_actor(steps=4), "name": "ci_stage_two", "voxel_m": 0.005,
-                 "bounds_lower": [-0.1, -0.1, -0.1], "bounds_upper": [0.1, 0.1, 0.1]}
+    stage_two = STAGE_TWO
     recipe = load_recipe(write_recipe(tmp_path / "r", "two_stage", supervisor_config="",
                                       actor_overrides={**ci_actor(steps=6), "stage_two": stage_two}))
     out = tmp_path / "two"
@@ -108,3 +111,29 @@ def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(
     backend_yaml.write_text(backend_yaml.read_text().replace("actor_augmentations: 3", "actor_augmentations: 0"))
     with pytest.raises(ConfigError, match="actor_augmentations"):
         load_backend(out)
+    backend_yaml.write_text(backend_yaml.read_text().replace("actor_augmentations: 0", "actor_stage_two_answers: position\n"
+                                                             "actor_stage_two_max_shift_m: 0.03"))
+    backend = load_backend(out)
+    assert (backend.actor.stage_two_answers, backend.actor.stage_two_max_shift_m) == ("position", 0.03)
+    backend_yaml.write_text(backend_yaml.read_text().replace("answers: position", "answers: heatmap"))
+    with pytest.raises(ConfigError, match="actor_stage_two_answers"):
+        load_backend(out)
+
+
+def test_a_trained_one_stage_actor_becomes_the_stage_one_of_a_two_stage_recipe(store, tmp_path):
+    one = load_recipe(write_recipe(tmp_path / "r1", "one", supervisor_config="", actor_overrides=ci_actor(steps=6)))
+    two = load_recipe(write_recipe(tmp_path / "r2", "two", supervisor_config="",
+                                   actor_overrides={**ci_actor(steps=6), "stage_two": STAGE_TWO}))
+    out = tmp_path / "run"
+    pretrain(one, store, out, progress=False)
+    stage_one = load_file(out / "actor" / "model.safetensors")
+    report = pretrain(two, store, out, progress=False)
+    assert (report.actor_start_step, report.actor_step, report.finished) == (6, 10, True)  # stage two's 4 only
+    assert all((stage_one[k] == v).all() for k, v in load_file(out / "actor" / "model.safetensors").items())
+    assert ActorPolicy.from_checkpoint(out / "actor").stage_two is not None
+
+    other = load_recipe(write_recipe(tmp_path / "r3", "other", supervisor_config="",
+                                     actor_overrides={**ci_actor(steps=7), "stage_two": STAGE_TWO}))
+    pretrain(one, store, tmp_path / "run_one", progress=False)
+    with pytest.raises(ConfigError, match="another config"):  # another stage one is not adopted
+        pretrain(other, store, tmp_path / "run_one", progress=False)
