@@ -58,6 +58,9 @@ class RacerBackendConfig:
         if self.actor_stage_two_answers not in STAGE_TWO_ANSWERS:
             raise ConfigError(f"actor_stage_two_answers must be one of {STAGE_TWO_ANSWERS}, "
                               f"got {self.actor_stage_two_answers!r}")
+        if self.actor_stage_two_max_shift_m < 0:
+            raise ConfigError(f"actor_stage_two_max_shift_m must be >= 0 (0 = no limit), "
+                              f"got {self.actor_stage_two_max_shift_m}")
         if self.kind != BACKEND_KIND:
             raise ConfigError(f"RacerBackendConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
         if not self.actor:

@@ -115,6 +115,9 @@ def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(
                                                              "actor_stage_two_max_shift_m: 0.03"))
     backend = load_backend(out)
     assert (backend.actor.stage_two_answers, backend.actor.stage_two_max_shift_m) == ("position", 0.03)
+    backend_yaml.write_text(backend_yaml.read_text().replace("max_shift_m: 0.03", "max_shift_m: -0.03"))
+    with pytest.raises(ConfigError, match="actor_stage_two_max_shift_m"):
+        load_backend(out)
     backend_yaml.write_text(backend_yaml.read_text().replace("answers: position", "answers: heatmap"))
     with pytest.raises(ConfigError, match="actor_stage_two_answers"):
         load_backend(out)
