@@ -43,13 +43,17 @@ def build_parser() -> argparse.ArgumentParser:
                         help="fresh mistakes tried when a recovery fails (default %(default)s)")
     parser.add_argument("--perturbation-config", type=Path, metavar="YAML",
                         help="PerturbationConfig fields (noise, bounds, per-task overrides); default: the paper's")
+    parser.add_argument("--variation", type=int,
+                        help="the goal variation (index into the task's variations). Real hardware: the one the "
+                             "person sets up (default 0). Twin: every demo pursues it in the scene its seed lays "
+                             "out, so the same --seed records the same scenes with another goal (default: drawn "
+                             "from the seed)")
     add_device_args(parser)
     real = parser.add_argument_group("real recording")
     real.add_argument("--calibration", type=Path, metavar="YAML",
                       help="the camera's calibration file (default: CALIBRATION_DIR/<serial>.yaml)")
     real.add_argument("--calibration-dir", type=Path, default=DEFAULT_CALIBRATION_DIR,
                       help=f"where calibrations are saved per serial (default {DEFAULT_CALIBRATION_DIR})")
-    real.add_argument("--variation", type=int, help="the goal variation the person sets up (default: 0)")
     add_common_args(parser)
     return parser
 
@@ -89,6 +93,7 @@ def _run_sim(args, store: EpisodeStore, tasks: tuple[str, ...], config: Recorder
                     # The twin's shifted "real" domain stands in for real demos in sim-to-real runs.
                     record_expert_episode(station, store, perturbations=args.perturbations, config=config,
                                           rng=rng_for(args.seed, task, demo_index), demo_index=demo_index,
+                                          variation=args.variation,
                                           domain="real" if scenario.domain.name == "real" else "sim")
                     progress.update(1)
             except DemoFailed as e:

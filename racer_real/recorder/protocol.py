@@ -129,8 +129,8 @@ def _rollout(operator: Operator, store: EpisodeStore, demo: Episode, perturbatio
     c = perturbation.keyframe_index
     operator.status(f"rollout of {demo.episode_id}: {perturbation.kind.value} mistake at keyframe {c}; "
                     "lay out the demo's scene again")
-    # The demo's own scene request: the twin draws the variation from the seed when it was None,
-    # and asking for that variation by index would lay out a different scene.
+    # The demo's own scene request: its seed and, when the demo asked for one, its variation (the
+    # twin draws it from the seed otherwise).
     info = operator.begin(SceneSpec(**demo.info.meta[META_KEY]["scene"]))
     info = _with_meta(dataclasses.replace(info, parent_id=demo.episode_id), role="perturbation",
                       kind=perturbation.kind.value, keyframe_index=c, mode=perturbation.mode,

@@ -79,18 +79,18 @@ def _config(station, perturbations: int, config: RecorderConfig | None) -> Recor
 
 def record_expert_episode(station, store: EpisodeStore, *, domain: Domain | str = "sim", perturbations: int = 0,
                           rng: np.random.Generator, config: RecorderConfig | None = None,
-                          demo_index: int = 0) -> str:
+                          demo_index: int = 0, variation: int | None = None) -> str:
     """Record one expert demo of the station's task and `perturbations` failure-recovery rollouts
     of it (child episodes, `parent_id` = the demo). Returns the demo's episode id.
 
     All randomness comes from `rng` (one draw), so the same generator state records the same
-    episodes. Raises `DemoFailed` when the expert fails `attempts_per_demo` scenes in a row."""
+    episodes; `variation` (default: drawn from the scene seed) changes the goal, not the scene. Raises `DemoFailed` when the expert fails `attempts_per_demo` scenes in a row."""
     config = _config(station, perturbations, config)
     operator = ScriptedOperator(station, domain)
     base_seed = int(rng.integers(2**31 - 1))
     task = station.task.name
     for attempt in range(config.attempts_per_demo):
-        scene = SceneSpec(task=task, seed=scene_seed(base_seed, task, demo_index, attempt))
+        scene = SceneSpec(task=task, seed=scene_seed(base_seed, task, demo_index, attempt), variation=variation)
         try:
             demo_id = record_demo(operator, store, scene, demo_index=demo_index, attempt=attempt,
                                   perturbation_seed=base_seed)

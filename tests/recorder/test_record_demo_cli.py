@@ -63,6 +63,18 @@ def test_sigkill_mid_episode_then_resume(tmp_path, recorded_store):
             np.testing.assert_allclose(a.joint_positions, b.joint_positions, atol=1e-6)
 
 
+def test_variation_gives_the_same_scene_another_goal(tmp_path, recorded_store):
+    reference, demo_id = recorded_store
+    theirs = reference.load(demo_id).info
+    variation = (theirs.variation + 1) % 6  # the fruit task's 3 fruits x 2 containers
+    store_path = tmp_path / "store"
+    argv = ["--sim", "--task", TASK, "--demos", "1", "--perturbations", "0", "--seed", str(SEED)]
+    assert main([*argv, "--variation", str(variation), "--out", str(store_path)]) == 0
+    mine = EpisodeStore(store_path).load(0).info
+    assert mine.variation == variation and mine.goal != theirs.goal
+    assert mine.seed == theirs.seed and mine.scene_objects == theirs.scene_objects  # the same layout
+
+
 def _error(capsys, argv) -> str:
     assert main(argv) == 2
     return capsys.readouterr().err
