@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--backend", choices=("template", "llm"), default="template")
     parser.add_argument("--overwrite", action="store_true", help="annotate episodes that already have labels too")
     parser.add_argument("--cache", type=Path, help="LLM reply cache folder (default STORE/.llm_cache)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_common_args(parser, station=False)
     return parser
 
@@ -51,7 +52,7 @@ def _run(args) -> dict:
     done = skipped = 0
     problems: dict[str, str] = {}
     ids = store.episode_ids()
-    for episode_id in progress_bar(ids, desc=f"annotate ({args.backend})", unit="ep"):
+    for episode_id in progress_bar(ids, desc=f"annotate ({args.backend})", unit="ep", disable=args.no_progress):
         episode = store.load(episode_id)
         if not args.overwrite and _annotated(episode):
             skipped += 1

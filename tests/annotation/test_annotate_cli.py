@@ -11,7 +11,7 @@ from racer_real.dataset import EpisodeStore
 from racer_real.dataset.stats import LANGUAGE_FIELDS
 
 
-def test_annotate_store(tmp_path):
+def test_annotate_store(tmp_path, capsys):
     store = EpisodeStore(tmp_path / "store", create=True)
     sim = store.write(fruit_episode())
     real_episode = fruit_episode()
@@ -36,5 +36,6 @@ def test_annotate_store(tmp_path):
             assert all(getattr(step.instructions, f) for f in LANGUAGE_FIELDS)
     real_rich = " ".join(s.instructions.rich for s in store.load(real).steps)
     assert "lemon" not in real_rich  # the scene file, not the stored objects, is what gets named
-    assert annotate.main([str(store.root), "--json", str(out)]) == 0
-    assert json.loads(out.read_text())["skipped"] == 2
+    capsys.readouterr()
+    assert annotate.main([str(store.root), "--json", str(out), "--no-progress"]) == 0
+    assert json.loads(out.read_text())["skipped"] == 2 and "annotate (template)" not in capsys.readouterr().err

@@ -80,9 +80,8 @@ STAGE_TWO = {**ci_actor(steps=4), "name": "ci_stage_two", "voxel_m": 0.005,
 
 
 def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(store, tmp_path):
-    stage_two = STAGE_TWO
     recipe = load_recipe(write_recipe(tmp_path / "r", "two_stage", supervisor_config="",
-                                      actor_overrides={**ci_actor(steps=6), "stage_two": stage_two}))
+                                      actor_overrides={**ci_actor(steps=6), "stage_two": STAGE_TWO}))
     out = tmp_path / "two"
     first = pretrain(recipe, store, out, stop_after=8, progress=False)  # stage one's 6, stage two's first 2
     assert (first.actor_step, first.actor_total_steps, first.finished) == (8, 10, False)
