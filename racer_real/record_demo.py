@@ -27,7 +27,7 @@ from racer_real.dataset import EpisodeStore
 from racer_real.errors import ConfigError
 from racer_real.perturbation import PerturbationConfig
 from racer_real.recorder.protocol import RecorderConfig, recorded, rng_for, task_counts
-from racer_real.tasks import resolve_tasks
+from racer_real.tasks import get_task, resolve_tasks
 
 DEFAULT_CALIBRATION_DIR = Path("calibration")
 
@@ -108,6 +108,12 @@ def _run_sim(args, store: EpisodeStore, tasks: tuple[str, ...], config: Recorder
 
 def _run(args) -> dict:
     tasks = resolve_tasks(args.task)  # unknown names fail here, before anything is opened
+    if args.variation is not None:
+        for task in tasks:
+            count = len(get_task(task).variations())
+            if not 0 <= args.variation < count:
+                raise ConfigError(f"--variation {args.variation}: task {task} has variations 0..{count - 1}; "
+                                  "pick one of those, or record that task on its own")
     config = _config(args)
     real = bool(args.robot_ip or args.camera_serial or args.camera_file)
     if args.sim == real:

@@ -84,7 +84,8 @@ def record_expert_episode(station, store: EpisodeStore, *, domain: Domain | str 
     of it (child episodes, `parent_id` = the demo). Returns the demo's episode id.
 
     All randomness comes from `rng` (one draw), so the same generator state records the same
-    episodes; `variation` (default: drawn from the scene seed) changes the goal, not the scene. Raises `DemoFailed` when the expert fails `attempts_per_demo` scenes in a row."""
+    episodes; `variation` (default: drawn from the scene seed) changes the goal, not the scene.
+    Raises `DemoFailed` when the expert fails `attempts_per_demo` scenes in a row."""
     config = _config(station, perturbations, config)
     operator = ScriptedOperator(station, domain)
     base_seed = int(rng.integers(2**31 - 1))

@@ -103,6 +103,12 @@ def test_real_camera_without_calibration_is_refused_before_connecting(tmp_path, 
     assert json.loads(out.read_text())["error_type"] == "CalibrationError"
 
 
+def test_variation_out_of_range_is_refused_before_recording(tmp_path, capsys):
+    err = _error(capsys, ["--sim", "--task", "all", "--variation", "6", "--out", str(tmp_path / "s")])
+    assert "--variation 6: task open_drawer has variations 0..2" in err  # the drawer has 3; the others more
+    assert not (tmp_path / "s" / "episode_000000").exists()
+
+
 def test_sim_and_real_at_once_or_several_real_tasks_are_refused(tmp_path, capsys):
     assert "not both" in _error(capsys, ["--sim", "--robot-ip", "127.0.0.9", "--out", str(tmp_path / "s")])
     assert "one task at a time" in _error(capsys, ["--robot-ip", "127.0.0.9", "--camera-serial", "1",
