@@ -6,7 +6,8 @@
 # Measured (2-core AMD EPYC VM): stage two 35.0 min on top of stage one's 47.0. Its position beats
 # stage one's on the top-down keyframes, its rotation is worse everywhere: serve it with
 # `actor_stage_two_answers: position` in backend.yaml; oracle-instructed, TTA 16, 40 per task:
-# 14/11/34/15 = 46.2% (buttons 34 of 40, the drawer's approach refused; docs/training.md).
+# 14/11/34/15 = 46.2% (buttons 34 of 40, the drawer's approach refused), and with
+# `actor_stage_two_max_shift_m: 0.03` 20/14/34/14 = 51.2% (docs/training.md).
 name: actor_two_stage_long
 actor_config: actor_tiny.yaml
 supervisor_config: ""

@@ -24,11 +24,20 @@ WEIGHTS, CONFIG, TRAIN_STATE = "model.safetensors", "config.yaml", "train_state.
 STAGE_TWO_DIR = "stage_two"  # a two-stage actor's second checkpoint, inside the first one's folder
 
 
+def save_config(directory: str | Path, config: ActorConfig) -> None:
+    atomic_write_text(Path(directory) / CONFIG, yaml.safe_dump(to_plain(config), sort_keys=False))
+
+
+def load_config(directory: str | Path) -> ActorConfig:
+    path = Path(directory) / CONFIG
+    return load_dataclass(ActorConfig, yaml.safe_load(path.read_text()), where=str(path))
+
+
 def save_checkpoint(directory: str | Path, model: MultiViewTransformer, config: ActorConfig, step: int,
                     train_state: dict | None = None) -> Path:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(directory / CONFIG, yaml.safe_dump(to_plain(config), sort_keys=False))
+    save_config(directory, config)
     tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     meta = {"step": str(step), "language_dim": str(model.language.in_features)}
     atomic_write_bytes(directory / WEIGHTS, st_save(tensors, metadata=meta))
@@ -48,7 +57,7 @@ def load_checkpoint(directory: str | Path, device: str | torch.device = "cpu"):
         if not (directory / name).is_file():
             raise ConfigError(f"{directory} is not an actor checkpoint: {name} is missing "
                               "(train one with racer_real.actor.train_actor)")
-    config = load_dataclass(ActorConfig, yaml.safe_load((directory / CONFIG).read_text()), where=str(directory / CONFIG))
+    config = load_config(directory)
     raw = (directory / WEIGHTS).read_bytes()
     from safetensors import safe_open  # metadata only; the tensors come from the same bytes below
 

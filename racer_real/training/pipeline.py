@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
-from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint, load_train_state, save_checkpoint
+from racer_real.actor.checkpoint import (CONFIG, STAGE_TWO_DIR, load_checkpoint, load_config, load_train_state,
+                                         save_checkpoint, save_config)
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorSample
 from racer_real.actor.language import build_language_encoder
@@ -228,9 +228,9 @@ def _adopt_stage_one(config: ActorConfig, actor_dir: Path) -> None:
     trained actor's folder gets its second stage without retraining the first."""
     if not (actor_dir / CONFIG).is_file():
         return
-    saved = load_yaml_file(ActorConfig, actor_dir / CONFIG)
+    saved = load_config(actor_dir)
     if saved.stage_two is None and saved == dataclasses.replace(config, stage_two=None):
-        atomic_write_text(actor_dir / CONFIG, yaml.safe_dump(to_plain(config), sort_keys=False))
+        save_config(actor_dir, config)
         logger.info("%s holds this recipe's stage one: keeping it, training stage two on top", actor_dir)
 
 
