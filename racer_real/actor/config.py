@@ -105,6 +105,18 @@ class ActorConfig:
     # which sees the whole scene. Trained after this stage, on crops around the labelled position
     # (its SE(3) augmentation stands in for the first stage's error). None: one stage, as RVT.
     stage_two: ActorConfig | None = None
+    # Stage two only, > 0: that stage trains on, and when served refines, only the steps whose target
+    # (stage one's answer, when served) lies more than this far across the table (x, y) from an open
+    # gripper: the approaches to the next object to grasp, whose shape sets the grasp's yaw (a
+    # lemon's, a banana's, a juice box's). Among every step they are a few percent of stage two's
+    # samples, and its rotation stayed at chance on them after 3000 steps; carrying an object, the
+    # yaw is the grasp's, which stage one keeps better (docs/training.md). 0: every step (RVT-2).
+    refine_open_approaches_m: float = 0.0
+    # ... and of those only the ones whose target's approach axis (+Z of the gripper) lies within this
+    # many degrees of straight down: the top-down grasps, whose yaw the object's outline sets. A
+    # drawer handle's side grasp follows the cabinet, which stage one sees whole (its first approach:
+    # 1.9 degrees off from stage one, 6.5 from such a stage two). 180: any.
+    refine_max_tilt_deg: float = 180.0
 
     def __post_init__(self):
         if not self.views or len(set(self.views)) != len(self.views):
@@ -130,6 +142,15 @@ class ActorConfig:
         if self.point_radius_px < 0 or self.max_points < 1 or self.voxel_m < 0:
             raise ConfigError("point_radius_px and voxel_m must be >= 0, max_points >= 1")
         SceneBounds(lower=self.bounds_lower, upper=self.bounds_upper)  # raises if inverted
+        if self.refine_open_approaches_m < 0:
+            raise ConfigError(f"refine_open_approaches_m must be >= 0 metres (0 = every step), "
+                              f"got {self.refine_open_approaches_m}")
+        if not 0 <= self.refine_max_tilt_deg <= 180:
+            raise ConfigError(f"refine_max_tilt_deg must be in [0, 180] degrees (180 = any), "
+                              f"got {self.refine_max_tilt_deg}")
+        if (self.refine_open_approaches_m > 0 or self.refine_max_tilt_deg < 180) and self.stage_two is not None:
+            raise ConfigError("refine_open_approaches_m and refine_max_tilt_deg are keys of stage_two (what the "
+                              "second stage refines), not of the first stage: move them under stage_two")
         if self.stage_two is not None:
             if self.stage_two.stage_two is not None:
                 raise ConfigError("stage_two cannot have a stage_two of its own: two stages at most")

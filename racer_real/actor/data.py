@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.language import format_language
@@ -44,6 +45,25 @@ def sample_from_observation(observation: Observation, goal: str, instruction: st
     return ActorSample(points=cloud.points, colors=cloud.colors, gripper_open=observation.gripper_open,
                        gripper_width_m=observation.gripper_width_m, X_BaseEE=np.asarray(observation.X_BaseEE),
                        language=format_language(goal, instruction), target=target)
+
+
+def is_approach(target_position, X_BaseEE, beyond_m: float) -> bool:
+    """The target lies more than `beyond_m` from the gripper across the table (x, y): an approach to
+    the next object. The lifts, descents and grasps start right above or at their target."""
+    return float(np.linalg.norm(np.asarray(target_position)[:2] - np.asarray(X_BaseEE)[:2, 3])) > beyond_m
+
+
+def refined_by_stage_two(config: ActorConfig, target: Waypoint, X_BaseEE, gripper_open: bool) -> bool:
+    """Whether stage two (`config`, the stage's own) trains on and refines the step to `target`:
+    every step, or with `refine_open_approaches_m` only an open gripper's approach to the next
+    object, and with `refine_max_tilt_deg` only one pointing (nearly) straight down."""
+    beyond_m = config.refine_open_approaches_m
+    if beyond_m > 0 and not (gripper_open and is_approach(target.position, X_BaseEE, beyond_m)):
+        return False
+    if config.refine_max_tilt_deg < 180:
+        approach_z = Rotation.from_quat(target.quat_xyzw).as_matrix()[2, 2]  # base z of the gripper's +Z
+        return bool(np.degrees(np.arccos(np.clip(-approach_z, -1.0, 1.0))) <= config.refine_max_tilt_deg)
+    return True
 
 
 def stage_two_crop(config: ActorConfig, training: bool) -> np.ndarray:

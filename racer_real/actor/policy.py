@@ -13,7 +13,8 @@ from scipy.spatial.transform import Rotation
 from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_points
 from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint
 from racer_real.actor.config import STAGE_TWO_ANSWERS, ActorConfig
-from racer_real.actor.data import ActorBatch, collate, sample_from_observation, stage_two_centre, stage_two_sample
+from racer_real.actor.data import (ActorBatch, collate, refined_by_stage_two, sample_from_observation,
+                                   stage_two_centre, stage_two_sample)
 from racer_real.actor.decode import decode_rotation, decode_translation
 from racer_real.actor.inputs import ActorInputs
 from racer_real.actor.language import LanguageEncoder, build_language_encoder
@@ -65,10 +66,11 @@ class ActorPolicy:
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
                  device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
                  augmentations: int = 1, least_turn: bool = False, stage_two_answers: str = "pose",
-                 stage_two_max_shift_m: float = 0.0):
+                 stage_two_max_shift_m: float = 0.0, stage_two_augmentations: int = 1):
         """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
         (median position, mean rotation); gripper and collision stay the plain answer's.
+        `stage_two_augmentations` > 1: the same for stage two's crops, under stage two's augmentation.
         `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
         is nearer the arm's current orientation; off, the model's own answer.
         `stage_two_answers`: what a two-stage actor's second stage answers, "pose" (position and
@@ -78,9 +80,11 @@ class ActorPolicy:
         but a guess from the crop's edge), else stage one's position stays."""
         if (config.stage_two is None) != (stage_two is None):
             raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
-        if augmentations < 1:
-            raise ConfigError(f"augmentations must be >= 1 (1 = none), got {augmentations}")
+        if min(augmentations, stage_two_augmentations) < 1:
+            raise ConfigError(f"augmentations and stage_two_augmentations must be >= 1 (1 = none), got "
+                              f"{augmentations} and {stage_two_augmentations}")
         self.augmentations = augmentations
+        self.stage_two_augmentations = stage_two_augmentations
         self.least_turn = least_turn
         if stage_two_answers not in STAGE_TWO_ANSWERS:
             raise ConfigError(f"stage_two_answers must be one of {STAGE_TWO_ANSWERS}, got {stage_two_answers!r}")
@@ -100,7 +104,7 @@ class ActorPolicy:
                         language: LanguageEncoder | None = None,
                         language_cache_dir: str | Path | None = None, augmentations: int = 1,
                         least_turn: bool = False, stage_two_answers: str = "pose",
-                        stage_two_max_shift_m: float = 0.0) -> "ActorPolicy":
+                        stage_two_max_shift_m: float = 0.0, stage_two_augmentations: int = 1) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
         stage_two = None
         if config.stage_two is not None:
@@ -111,7 +115,7 @@ class ActorPolicy:
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
         return cls(config, model, language, device, stage_two, augmentations, least_turn, stage_two_answers,
-                   stage_two_max_shift_m)
+                   stage_two_max_shift_m, stage_two_augmentations)
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -133,7 +137,7 @@ class ActorPolicy:
         outputs = self.model(**self.inputs.model_inputs(batch, self.device))
         waypoints = self.inputs.waypoints(outputs)
         if self.augmentations > 1:
-            waypoints = self._augmented(batch, waypoints)
+            waypoints = self._augmented(batch, waypoints, self.model, self.inputs, self.augmentations)
         if self.stage_two is not None:
             waypoints = self._refine(observations, goals, instructions, waypoints)
         if self.least_turn:
@@ -141,10 +145,12 @@ class ActorPolicy:
                          for w, o in zip(waypoints, observations)]
         return waypoints
 
-    def _augmented(self, batch: ActorBatch, plain: list[Waypoint]) -> list[Waypoint]:
-        """Test-time augmentation: K - 1 augmented copies of each request in one pass, combined with
-        the plain answer. Seeded by each request itself: one observation, one answer, batched or not."""
-        c, K, cube = self.config, self.augmentations - 1, self.inputs.cube
+    def _augmented(self, batch: ActorBatch, plain: list[Waypoint], model: MultiViewTransformer, inputs: ActorInputs,
+                   augmentations: int) -> list[Waypoint]:
+        """Test-time augmentation of one stage (`model`, its `inputs`): `augmentations` - 1 copies of
+        each request under the stage's training augmentation in one pass, combined with the plain
+        answer. Seeded by each request itself: one observation, one answer, batched or not."""
+        c, K, cube = inputs.config, augmentations - 1, inputs.cube
         B = len(plain)
 
         def each(t: torch.Tensor) -> torch.Tensor:  # request-major: b0 x K, b1 x K, ...
@@ -159,10 +165,10 @@ class ActorPolicy:
                             gripper_width_m=each(batch.gripper_width_m),
                             X_BaseEE=move_poses(each(batch.X_BaseEE), R, shift, cube),
                             texts=[t for t in batch.texts for _ in range(K)])
-        outputs = self.model(**self.inputs.model_inputs(copies, self.device))
-        positions = decode_translation(outputs["heatmap"], self.inputs.view_matrices, cube).cpu()
+        outputs = model(**inputs.model_inputs(copies, self.device))
+        positions = decode_translation(outputs["heatmap"], inputs.view_matrices, cube).cpu()
         positions = unmove_points(positions[:, None], R, shift, cube)[:, 0].view(B, K, 3).numpy()
-        quats = decode_rotation(outputs["rotation"], self.inputs.config.rotation_bins_centred)
+        quats = decode_rotation(outputs["rotation"], c.rotation_bins_centred)
         rotations = (Rotation.from_matrix(R.numpy()).inv() * Rotation.from_quat(quats)).as_quat().reshape(B, K, 4)
         combined = []
         for w, p, q in zip(plain, positions, rotations):
@@ -173,9 +179,10 @@ class ActorPolicy:
 
     def _refine(self, observations, goals, instructions, waypoints: list[Waypoint]) -> list[Waypoint]:
         """Stage two: position and rotation (or the one `stage_two_answers` names) again from a crop
-        around each first-stage position."""
+        around each first-stage position (of the steps it refines: `refined_by_stage_two`)."""
         c = self.config.stage_two
         crops = [stage_two_sample(o, g, i, _NO_TARGET, w.position, self.config.bounds, c, training=False)
+                 if refined_by_stage_two(c, w, o.X_BaseEE, o.gripper_open) else None
                  for o, g, i, w in zip(observations, goals, instructions, waypoints)]
         todo = [k for k, crop in enumerate(crops) if crop is not None]
         if not todo:
@@ -183,6 +190,8 @@ class ActorPolicy:
         batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0), with_targets=False)
         outputs = self.stage_two(**self.stage_two_inputs.model_inputs(batch, self.device))
         fine = self.stage_two_inputs.waypoints(outputs)
+        if self.stage_two_augmentations > 1:
+            fine = self._augmented(batch, fine, self.stage_two, self.stage_two_inputs, self.stage_two_augmentations)
         refined = list(waypoints)
         for k, f in zip(todo, fine):
             centre = stage_two_centre(waypoints[k].position, self.config.bounds)

@@ -18,6 +18,7 @@ the instruction, as it did in training (`instruction_field: none`).
     actor_stage_two_answers: pose   # what a two-stage actor's stage two answers: pose (RVT-2),
                                     # position or rotation (the other stays stage one's)
     actor_stage_two_max_shift_m: 0  # > 0: stage two's position only within this of stage one's per axis
+    actor_stage_two_augmentations: 1  # > 1: test-time augmentation of stage two's crops too
 """
 
 from __future__ import annotations
@@ -51,10 +52,12 @@ class RacerBackendConfig:
     actor_least_turn: bool = False  # ActorPolicy's least_turn: the half turn nearer the arm's orientation
     actor_stage_two_answers: str = "pose"  # ActorPolicy's stage_two_answers: pose, position or rotation
     actor_stage_two_max_shift_m: float = 0.0  # ActorPolicy's stage_two_max_shift_m: 0 = no limit
+    actor_stage_two_augmentations: int = 1  # ActorPolicy's stage_two_augmentations: 1 = none
 
     def __post_init__(self):
-        if self.actor_augmentations < 1:
-            raise ConfigError(f"actor_augmentations must be >= 1 (1 = none), got {self.actor_augmentations}")
+        for key in ("actor_augmentations", "actor_stage_two_augmentations"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"{key} must be >= 1 (1 = none), got {getattr(self, key)}")
         if self.actor_stage_two_answers not in STAGE_TWO_ANSWERS:
             raise ConfigError(f"actor_stage_two_answers must be one of {STAGE_TWO_ANSWERS}, "
                               f"got {self.actor_stage_two_answers!r}")
@@ -92,7 +95,8 @@ class RacerBackend(PolicyBackend):
                                             augmentations=config.actor_augmentations,
                                             least_turn=config.actor_least_turn,
                                             stage_two_answers=config.actor_stage_two_answers,
-                                            stage_two_max_shift_m=config.actor_stage_two_max_shift_m)
+                                            stage_two_max_shift_m=config.actor_stage_two_max_shift_m,
+                                            stage_two_augmentations=config.actor_stage_two_augmentations)
         supervisor = None
         if config.supervisor:
             supervisor = Supervisor.from_pretrained(root / config.supervisor)

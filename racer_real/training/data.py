@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.data import ActorSample, sample_from_observation, stage_two_sample
+from racer_real.actor.data import (ActorSample, is_approach, refined_by_stage_two, sample_from_observation,
+                                   stage_two_sample)
 from racer_real.contracts import Observation, Waypoint
 from racer_real.dataset.schema import Episode, Step, TransitionType
 from racer_real.dataset.store import EpisodeStore
@@ -119,7 +120,7 @@ def repeat_far_targets(items: list, steps: list[ImitatedStep], times: int, far_m
     approaches to the next object; lifts, descents and grasps start above or at their target."""
     if len(items) != len(steps):
         raise ValueError(f"{len(items)} items but {len(steps)} steps")
-    far = [np.linalg.norm(s.action.position[:2] - s.step.X_BaseEE[:2, 3]) > far_m for s in steps]
+    far = [is_approach(s.action.position, s.step.X_BaseEE, far_m) for s in steps]
     return [item for item, is_far in zip(items, far) for _ in range(times if is_far else 1)]
 
 
@@ -140,7 +141,9 @@ def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorS
 
 
 def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
-    """Stage-two samples of a two-stage `config`: crops around the labelled position."""
+    """Stage-two samples of a two-stage `config`: crops around the labelled position of the steps
+    its stage two refines."""
+    steps = [s for s in steps if refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)]
     crops = (_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
                                            config.bounds, config.stage_two, training=True)) for s in steps)
     return [c for c in crops if c is not None]

@@ -147,10 +147,15 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
     with torch_threads(recipe.torch_threads):
         t0 = time.perf_counter()
         split = load_split(store, recipe)
-        data = ActorData.build(split, actor_config, recipe, samples=part != "supervisor")
+        data = ActorData.build(split, actor_config, recipe, samples=False)
         if not data.train_steps:
             raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
         actor_config = _with_epochs(actor_config, recipe, data.train_count)
+        # Stage one's samples (a cloud per step, most of the data time) only while it has steps left:
+        # a two-stage run on top of a trained stage one, or resumed inside stage two, crops its own.
+        state = load_train_state(out.actor_dir)
+        if part != "supervisor" and (state is None or state["step"] < actor_config.train.steps):
+            data = ActorData.build(split, actor_config, recipe)
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
         metrics, wall, sup_counts = {}, {"data": data_s}, None
@@ -273,7 +278,7 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
                                  stop_after=stop, progress=progress)
             losses.extend(result.losses)
             step = offset + result.step
-            if data.val and _rank() == 0:
+            if data.val_steps and _rank() == 0:
                 device = next(result.model.parameters()).device
                 if index == 0:
                     metrics = validate_actor(result.model, config, encoder, data.val, device)

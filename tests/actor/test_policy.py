@@ -124,6 +124,32 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two_or_one_of_t
     assert np.array_equal(held.position, coarse.position) and np.allclose(held.quat_xyzw, expected.quat_xyzw)
     let = ActorPolicy(config, first, minilm, stage_two=second, stage_two_max_shift_m=shift * 2).predict(obs, "g", "i")
     assert np.allclose(let.position, refined.position)
+    # A stage two trained on the approaches refines only the steps whose first-stage target lies
+    # that far across the table from the gripper; the others keep stage one's answer.
+    across = np.linalg.norm(coarse.position[:2] - np.asarray(obs.X_BaseEE)[:2, 3])
+    carrying = dataclasses.replace(obs, gripper_open=False)  # the same move with something in hand
+    first_only = ActorPolicy(dataclasses.replace(config, stage_two=None), first, minilm)
+    carried = first_only.predict(carrying, "g", "i")
+    assert obs.gripper_open and np.linalg.norm(carried.position[:2] - np.asarray(obs.X_BaseEE)[:2, 3]) > across / 2
+    tilt = np.degrees(np.arccos(-Rotation.from_quat(coarse.quat_xyzw).as_matrix()[2, 2]))
+    assert 1 < tilt < 179  # the untrained stage one's answer points neither straight down nor up
+    for refine_m, observation, max_tilt, expected_answer in (
+            (across / 2, obs, 180, refined), (across * 2, obs, 180, coarse), (across / 2, carrying, 180, carried),
+            (across / 2, obs, tilt + 1, refined), (across / 2, obs, tilt - 1, coarse)):
+        two = dataclasses.replace(config.stage_two, refine_open_approaches_m=refine_m, refine_max_tilt_deg=max_tilt)
+        answer = ActorPolicy(dataclasses.replace(config, stage_two=two), first, minilm, stage_two=second).predict(
+            observation, "g", "i")
+        assert np.allclose(answer.position, expected_answer.position) and np.allclose(
+            answer.quat_xyzw, expected_answer.quat_xyzw)
+    # Test-time augmentation of stage two's crop: its copies count, one observation gives one answer.
+    voted = ActorPolicy(config, first, minilm, stage_two=second, stage_two_augmentations=5)
+    answer = voted.predict(obs, "g", "i")
+    assert not np.allclose(answer.quat_xyzw, refined.quat_xyzw, atol=1e-3)
+    again = voted.predict(obs, "g", "i")
+    assert np.array_equal(answer.position, again.position) and np.array_equal(answer.quat_xyzw, again.quat_xyzw)
+    assert np.abs(answer.position - refined.position).max() < 0.1  # the copies are moved back into place
+    with pytest.raises(ConfigError, match="stage_two_augmentations"):
+        ActorPolicy(config, first, minilm, stage_two=second, stage_two_augmentations=0)
     with pytest.raises(ConfigError, match="stage_two_answers"):
         ActorPolicy(config, first, minilm, stage_two=second, stage_two_answers="heatmap")
     with pytest.raises(ConfigError, match="stage-two model"):

@@ -93,3 +93,42 @@ def test_expert_steps_of_an_augmented_episode_are_imitated_once_when_its_demo_is
     assert kinds == ["expert"] * 3 + (["recovery"] if once else ["expert", "recovery", "expert"])
     # an augmented episode whose demo is elsewhere (a store of augmentations only) keeps all its steps
     assert len(imitated_steps([child], recipe)) == 3
+
+
+def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp_path):
+    import dataclasses
+
+    from racer_real.actor.data import is_approach
+    from racer_real.training.data import imitated_steps, load_split, stage_two_samples
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "approaches"))
+    config = recipe.actor()
+    steps = imitated_steps(load_split(store, recipe).train, recipe)
+    approaches = [s for s in steps if s.step.gripper_open and is_approach(s.action.position, s.step.X_BaseEE, 0.08)]
+    # home -> above the cube is one; the descents and grasps are not, nor a closed gripper's moves
+    assert 0 < len(approaches) < len(steps)
+
+    def stage_two(refine_m, tilt_deg=180.0):
+        two = dataclasses.replace(config, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
+                                  refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg)
+        return dataclasses.replace(config, stage_two=two)
+
+    every = stage_two_samples(steps, stage_two(0.0))
+    only = stage_two_samples(steps, stage_two(0.08))
+    assert len(every) == len(steps) and len(only) == len(approaches)
+    picked = [s for s, step in zip(every, steps) if any(step is a for a in approaches)]
+    assert all(np.array_equal(a.target.position, b.target.position) for a, b in zip(only, picked))
+    # The same approach carrying something (gripper closed) is stage one's: the grasp set its yaw.
+    carrying = dataclasses.replace(approaches[0], step=dataclasses.replace(approaches[0].step, gripper_open=False))
+    assert stage_two_samples([carrying], stage_two(0.08)) == []
+    assert len(stage_two_samples([carrying], stage_two(0.0))) == 1
+    # Pointing down (these grasps) it is a top-down grasp; the same approach turned to the side is not.
+    side = Waypoint(position=approaches[0].action.position, quat_xyzw=(0.5, 0.5, 0.5, 0.5), gripper_open=True,
+                    ignore_collision=False)  # the gripper's +Z along base +x, towards a cabinet
+    sideways = dataclasses.replace(approaches[0], step=dataclasses.replace(approaches[0].step, action=side))
+    assert len(stage_two_samples(approaches[:1], stage_two(0.08, tilt_deg=30))) == 1
+    assert stage_two_samples([sideways], stage_two(0.08, tilt_deg=30)) == []
+    assert len(stage_two_samples([sideways], stage_two(0.08))) == 1

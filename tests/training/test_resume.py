@@ -114,6 +114,12 @@ def test_two_stage_actor_trains_stage_two_after_stage_one_and_resumes_inside_it(
                                                              "actor_stage_two_max_shift_m: 0.03"))
     backend = load_backend(out)
     assert (backend.actor.stage_two_answers, backend.actor.stage_two_max_shift_m) == ("position", 0.03)
+    backend_yaml.write_text(backend_yaml.read_text() + "actor_stage_two_augmentations: 0\n")
+    with pytest.raises(ConfigError, match="actor_stage_two_augmentations"):
+        load_backend(out)
+    backend_yaml.write_text(backend_yaml.read_text().replace("actor_stage_two_augmentations: 0",
+                                                             "actor_stage_two_augmentations: 3"))
+    assert load_backend(out).actor.stage_two_augmentations == 3
     backend_yaml.write_text(backend_yaml.read_text().replace("max_shift_m: 0.03", "max_shift_m: -0.03"))
     with pytest.raises(ConfigError, match="actor_stage_two_max_shift_m"):
         load_backend(out)
