@@ -72,8 +72,14 @@ class ActorData:
     def build(cls, split: Split, config: ActorConfig, recipe: Recipe, samples: bool = True) -> "ActorData":
         """`samples=False` keeps only the steps: the supervisor part needs the counts, not the point
         clouds, which are most of the memory (about 2 MB per sample)."""
-        train_steps = imitated_steps(split.train, recipe)
-        val_steps = spread(imitated_steps(split.validation, recipe), recipe.validation_samples)
+        return cls.from_steps(imitated_steps(split.train, recipe),
+                              spread(imitated_steps(split.validation, recipe), recipe.validation_samples),
+                              config, recipe, samples)
+
+    @classmethod
+    def from_steps(cls, train_steps: list[ImitatedStep], val_steps: list[ImitatedStep], config: ActorConfig,
+                   recipe: Recipe, samples: bool = True) -> "ActorData":
+        """`build` from steps already chosen (the clouds of steps first counted without them)."""
         train = actor_samples(train_steps, config) if samples else list(train_steps)  # steps stand in to count
         tasks = [s.task for s in train_steps]
         if recipe.far_target_repeats > 1:
@@ -155,7 +161,7 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         # a two-stage run on top of a trained stage one, or resumed inside stage two, crops its own.
         state = load_train_state(out.actor_dir)
         if part != "supervisor" and (state is None or state["step"] < actor_config.train.steps):
-            data = ActorData.build(split, actor_config, recipe)
+            data = ActorData.from_steps(data.train_steps, data.val_steps, actor_config, recipe)
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
         metrics, wall, sup_counts = {}, {"data": data_s}, None

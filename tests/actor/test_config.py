@@ -48,19 +48,19 @@ def test_stage_two_loads_from_yaml_and_says_what_is_wrong(tmp_path):
     path.write_text("stage_two:\n  bounds_lower: [0.1, -0.1, -0.1]\n  bounds_upper: [0.3, 0.1, 0.1]\n")
     with pytest.raises(ConfigError, match="contain the origin"):
         load_actor_config(path)
-    path.write_text("stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
-                    "  stage_two: {bounds_lower: [-0.1, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1]}\n")
-    with pytest.raises(ConfigError, match="two stages at most"):
-        load_actor_config(path)
-    path.write_text("refine_open_approaches_m: 0.08\nstage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n"
-                    "  bounds_upper: [0.1, 0.1, 0.1]\n")
-    with pytest.raises(ConfigError, match="are keys of stage_two"):
-        load_actor_config(path)
-    path.write_text("stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
-                    "  refine_open_approaches_m: -0.08\n")
-    with pytest.raises(ConfigError, match="refine_open_approaches_m must be >= 0"):
-        load_actor_config(path)
-    path.write_text("stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
-                    "  refine_max_tilt_deg: 200\n")
-    with pytest.raises(ConfigError, match="refine_max_tilt_deg must be in"):
+
+
+TWO_STAGE_YAML = "stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper: [0.1, 0.1, 0.1]\n"
+
+
+@pytest.mark.parametrize("before, inside, error", [
+    ("", "  stage_two: {bounds_lower: [-0.1, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1]}\n", "two stages at most"),
+    ("refine_open_approaches_m: 0.08\n", "", "are keys of stage_two"),
+    ("", "  refine_open_approaches_m: -0.08\n", "refine_open_approaches_m must be >= 0"),
+    ("", "  refine_max_tilt_deg: 200\n", "refine_max_tilt_deg must be in"),
+])
+def test_a_bad_stage_two_says_what_is_wrong(tmp_path, before, inside, error):
+    path = tmp_path / "two.yaml"
+    path.write_text(before + TWO_STAGE_YAML + inside)
+    with pytest.raises(ConfigError, match=error):
         load_actor_config(path)
