@@ -3,7 +3,8 @@
 - ``oracle``: every step's instruction is the template annotator's rich instruction for the move
   from the current state to the scripted expert's next keyframe, with a failure analysis when the
   last motion missed the keyframe it was asked for: the language the actor was trained on, for
-  measuring the actor alone. The supervisor is not asked (an operator instruction overrides it).
+  measuring the actor alone. A keyframe reached where nothing happened (a press that did not
+  click, `Task.acted`) is asked for again from the keyframe before it (above the button). The supervisor is not asked (an operator instruction overrides it).
 - ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
   when its directions, gripper action or target objects disagree with the expert's (read back by
   `racer_real.language.semantics`, the supervisor's accuracy measure), replaces it with a simple
@@ -63,13 +64,17 @@ class ExpertInstructor:
         self.mode = mode
         self.seed = seed
         metres, degrees = reach_tolerance
+        # The press that looks reached but did not click is asked for again: only here, beside the
+        # robot's own twin, can the expert see that.
         self.expert = ScriptedExpertBackend(
-            ScriptedExpertConfig(reach_tolerance_m=metres, reach_tolerance_deg=degrees), scenario_path)
+            ScriptedExpertConfig(reach_tolerance_m=metres, reach_tolerance_deg=degrees), scenario_path,
+            acted=lambda keyframe: self._station.task.acted(self._station, keyframe))
         self._station = None
         self._sim_episode = None
         self._scene_objects: tuple = ()  # where the objects were when the episode began
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
+        self._asked_from: Waypoint | None = None  # ... and where the arm was then
         self._moved = False  # a motion ran since the last instruction (a held step is asked again as is)
         self._asked_again = False  # the last instruction asked again for a keyframe the arm had missed
         self._reach = _ReachCounts()
@@ -82,7 +87,7 @@ class ExpertInstructor:
         # `annotate`: every step re-labels the whole history, and with the objects where they are
         # now, a grasp recomputed once its item is up at the shelf "held" the shelf instead.
         self._scene_objects = tuple(self._station.task.scene_objects(self._station))
-        self._history, self._asked, self._moved, self._asked_again = [], None, False, False
+        self._history, self._asked, self._asked_from, self._moved, self._asked_again = [], None, None, False, False
         self._reach = _ReachCounts()
 
     def reach_counts(self) -> dict[str, int]:
@@ -130,12 +135,12 @@ class ExpertInstructor:
             return None
         reason = ""
         if self._moved and self._asked is not None:
-            reached = self.expert.reached(observation, self._asked)
+            reached = self.expert.done(observation, self._asked, self._asked_from)
             self._reach.count(retry=self._asked_again, reached=reached)
             self._asked_again = not reached
             if not reached:
                 reason = failure_reason(as_waypoint(observation), self._asked) or ""
-        self._asked, self._moved = reply.waypoint, False
+        self._asked, self._asked_from, self._moved = reply.waypoint, as_waypoint(observation), False
         current = Step.from_observation(observation, reply.waypoint, failure_reason=reason)
         objects = self._objects()
         episode = Episode(info=EpisodeInfo(task=self._sim_episode.task, goal=goal), steps=(*self._history, current))

@@ -22,6 +22,7 @@ import collections
 import dataclasses
 import logging
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -87,10 +88,15 @@ class _Plan:
 class ScriptedExpertBackend(PolicyBackend):
     """Serves the scripted expert's next keyframe for sim episodes (see the module docstring)."""
 
-    def __init__(self, config: ScriptedExpertConfig = ScriptedExpertConfig(), scenario_path: Path | None = None):
+    def __init__(self, config: ScriptedExpertConfig = ScriptedExpertConfig(), scenario_path: Path | None = None,
+                 acted: Callable[[Waypoint], bool] | None = None):
+        """`acted(keyframe)`: whether the robot's scene shows a reached keyframe that acts on it done
+        (a press registered); only who watches the robot's own twin can say (the evaluation's
+        instructor). None: the pose decides."""
         from racer_real.station import load_scenario
 
         self.config = config
+        self._acted = acted
         self.scenario = load_scenario(scenario_path)
         self._twins: dict = {}  # task -> DrakeStation, built on first use
         self._plans: collections.OrderedDict[str, _Plan] = collections.OrderedDict()
@@ -172,17 +178,28 @@ class ScriptedExpertBackend(PolicyBackend):
                     and grasp_angle_deg(matrix_to_quat_xyzw(X[:3, :3]), waypoint.quat_xyzw)
                     <= self.config.reach_tolerance_deg)
 
+    def done(self, obs: Observation, waypoint: Waypoint, previous: Waypoint | None) -> bool:
+        """The arm has reached `waypoint` (from `previous`) and, where the move acts on the scene and
+        `acted` can tell, it happened."""
+        if not self.reached(obs, waypoint):
+            return False
+        return self._acted is None or not _acts_on_scene(waypoint, previous) or self._acted(waypoint)
+
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never
-        backwards). First, not furthest: plans revisit poses (above a button before and after pressing
+        backwards, but for `acted` below). First, not furthest: plans revisit poses (above a button before and after pressing
         it), and jumping to the last visit would skip the press. Nor past a keyframe that acts on the
         scene (a grasp, a place, a press): an arm still above the button it was told to press stands
-        where the back-off ends, yet nothing was pressed."""
+        where the back-off ends, yet nothing was pressed. With `acted`, one of those reached that did
+        not happen sends the plan back to the keyframe before it."""
         for j in range(plan.next_index, len(plan.keyframes)):
+            previous = plan.keyframes[j - 1] if j > 0 else None
             if self.reached(obs, plan.keyframes[j]):
-                plan.next_index = j + 1
+                # Reached but it did not happen (a press that did not click): back to the keyframe
+                # before it (above the button) and again, the moves the plan is made of.
+                plan.next_index = j + 1 if self.done(obs, plan.keyframes[j], previous) else max(j - 1, 0)
                 return
-            if _acts_on_scene(plan.keyframes[j], plan.keyframes[j - 1] if j > 0 else None):
+            if _acts_on_scene(plan.keyframes[j], previous):
                 return
 
     def _change_goal(self, plan: _Plan, goal: str) -> str:

@@ -72,6 +72,12 @@ class Task(abc.ABC):
         return GoalChange(original=variation, new=new, after_keyframe=1,
                           utterance=f"No, I changed my mind, {new.goal} instead.")
 
+    def acted(self, station: "DrakeStation", keyframe: Waypoint) -> bool:
+        """Whether the arm, at `keyframe` (one that acts on the scene: a grasp, a place, a press), did
+        what it is there for. The evaluation's instructor asks for it again when not. True by default:
+        where the pose says it all."""
+        return True
+
     def on_step(self, station: "DrakeStation") -> None:
         """Called every simulation step (e.g. to record button presses); cheap by default."""
 

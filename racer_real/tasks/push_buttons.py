@@ -150,6 +150,12 @@ class PushButtons(Task):
             ]
         return keyframes
 
+    def acted(self, station, keyframe: Waypoint) -> bool:
+        """The button under `keyframe` has registered a press: a press 4 mm short of its depth looks
+        like the expert's to a 2 cm reach check, yet nothing clicked."""
+        under = min(BUTTONS, key=lambda c: np.linalg.norm(self.cap_top(station, c)[:2] - keyframe.position[:2]))
+        return under in self._presses
+
     def goal_change(self, variation, rng) -> GoalChange:
         """One button: switch to another before pressing. Several: after the first press, keep the first
         button and change the rest (an order consistent with what was already done)."""

@@ -144,3 +144,36 @@ def test_a_press_left_undone_is_asked_again_not_skipped():
     assert np.array_equal(oracle._asked.position, press.position), text
     assert "down" in read_instruction(text, names).directions and "press" in text.lower()
     oracle.close()
+
+
+def test_a_press_that_did_not_click_is_asked_for_again():
+    # 4.5 mm short of its depth a press is within the 2 cm reach check, yet the cap moved too
+    # little to register: the instructor, beside the robot's twin, asks for the arm back above the
+    # button and for the press again.
+    station, env, oracle = _started("oracle", "instructor-press", task="push_buttons")
+    names = [o.name for o in station.task.scene_objects(station)]
+    texts, shallow = [], False
+    for _ in range(12):
+        obs = env.observe()
+        text = oracle.before_step(obs, env.goal)
+        if text is None:
+            break
+        texts.append(text)
+        target = oracle._asked
+        if not shallow and target.ignore_collision and target.position[2] < obs.X_BaseEE[2, 3] - 0.03:
+            shallow = True
+            target = dataclasses.replace(target, position=target.position + np.array([0.0, 0.0, 0.0045]))
+        station.arm.execute(target)
+        oracle.executed(obs, target)
+        if station.task_success():
+            break
+    assert shallow and station.task_success(), texts
+    presses = len(station.variation.target)
+    # above, press, up per button but the last up; and up and the press again
+    assert len(texts) == 3 * presses + 1
+    press, again = (read_instruction(texts[k], names) for k in (1, 2))
+    assert "down" in press.directions and "up" in again.directions and press.objects & again.objects
+    assert read_instruction(texts[3], names).directions == press.directions
+    counts = oracle.reach_counts()
+    assert counts["first_tries"] - counts["first_reached"] == 1 and counts["retry_reached"] == 1, counts
+    oracle.close()
