@@ -4,7 +4,8 @@
   from the current state to the scripted expert's next keyframe, with a failure analysis when the
   last motion missed the keyframe it was asked for: the language the actor was trained on, for
   measuring the actor alone. A keyframe reached where nothing happened (a press that did not
-  click, `Task.acted`) is asked for again from the keyframe before it (above the button). The supervisor is not asked (an operator instruction overrides it).
+  click, `Task.acted`) is asked for again from the keyframe before it (above the button). The
+  supervisor is not asked (an operator instruction overrides it).
 - ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
   when its directions, gripper action or target objects disagree with the expert's (read back by
   `racer_real.language.semantics`, the supervisor's accuracy measure), replaces it with a simple

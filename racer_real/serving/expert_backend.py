@@ -187,11 +187,11 @@ class ScriptedExpertBackend(PolicyBackend):
 
     def _advance(self, plan: _Plan, obs: Observation) -> None:
         """Move past the first keyframe from the current one that the observed arm has reached (never
-        backwards, but for `acted` below). First, not furthest: plans revisit poses (above a button before and after pressing
-        it), and jumping to the last visit would skip the press. Nor past a keyframe that acts on the
-        scene (a grasp, a place, a press): an arm still above the button it was told to press stands
-        where the back-off ends, yet nothing was pressed. With `acted`, one of those reached that did
-        not happen sends the plan back to the keyframe before it."""
+        backwards, but for `acted` below). First, not furthest: plans revisit poses (above a button
+        before and after pressing it), and jumping to the last visit would skip the press. Nor past a
+        keyframe that acts on the scene (a grasp, a place, a press): an arm still above the button it
+        was told to press stands where the back-off ends, yet nothing was pressed. With `acted`, one
+        of those reached that did not happen sends the plan back to the keyframe before it."""
         for j in range(plan.next_index, len(plan.keyframes)):
             previous = plan.keyframes[j - 1] if j > 0 else None
             if self.reached(obs, plan.keyframes[j]):
