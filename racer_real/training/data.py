@@ -124,6 +124,17 @@ def repeat_far_targets(items: list, steps: list[ImitatedStep], times: int, far_m
     return [item for item, is_far in zip(items, far) for _ in range(times if is_far else 1)]
 
 
+CORRECTIONS = (TransitionType.RECOVERY, TransitionType.INTERMEDIATE)
+
+
+def repeat_corrections(items: list, steps: list[ImitatedStep], times: int) -> list:
+    """`items` (one per entry of `steps`) with each whose step is a correction after a mistake (a
+    recovery or intermediate step) `times` times in all (as references)."""
+    if len(items) != len(steps):
+        raise ValueError(f"{len(items)} items but {len(steps)} steps")
+    return [item for item, s in zip(items, steps) for _ in range(times if s.step.transition_type in CORRECTIONS else 1)]
+
+
 def _released(step: ImitatedStep, sample):
     step.step.images.release()  # the sample keeps what it needs of the images
     return sample

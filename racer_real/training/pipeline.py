@@ -36,8 +36,8 @@ from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     repeat_far_targets, repeat_help, scene_object_names, stage_two_samples,
-                                     supervisor_samples)
+                                     repeat_corrections, repeat_far_targets, repeat_help, scene_object_names,
+                                     stage_two_samples, supervisor_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -81,9 +81,12 @@ class ActorData:
                    recipe: Recipe, samples: bool = True) -> "ActorData":
         """`build` from steps already chosen (the clouds of steps first counted without them)."""
         train = actor_samples(train_steps, config) if samples else list(train_steps)  # steps stand in to count
-        tasks = [s.task for s in train_steps]
+        tasks, steps = [s.task for s in train_steps], train_steps
+        if recipe.recovery_repeats > 1:
+            repeat = functools.partial(repeat_corrections, steps=steps, times=recipe.recovery_repeats)
+            train, tasks, steps = repeat(train), repeat(tasks), repeat(steps)
         if recipe.far_target_repeats > 1:
-            repeat = functools.partial(repeat_far_targets, steps=train_steps, times=recipe.far_target_repeats,
+            repeat = functools.partial(repeat_far_targets, steps=steps, times=recipe.far_target_repeats,
                                        far_m=recipe.far_target_m)
             train, tasks = repeat(train), repeat(tasks)
         if recipe.balance_tasks:

@@ -52,6 +52,10 @@ class Recipe:
     # (`python -m racer_real.evaluation.keyframes` shows the difference per keyframe).
     far_target_repeats: int = 1
     far_target_m: float = 0.08
+    # Each correction the actor imitates (a `recovery` or `intermediate` step: the move back after a
+    # miss) this many times per epoch, before balancing. A few hundred recoveries of the actor's own
+    # misses (`augment --mistakes-from`) are a few percent of the demos' steps.
+    recovery_repeats: int = 1
     # An augmented episode replays its demo's expert steps around the mistake and the recovery. With
     # the demos in the same store (e.g. `dataset merge` of the augmentation into the demos), imitate
     # those steps once, from the demo, and only the augmentation's own steps from the augmented
@@ -84,9 +88,10 @@ class Recipe:
                 raise ConfigError(f"transition {t!r} cannot be imitated; {closest_names(t, TRAINABLE_TRANSITIONS)}")
         if not 0 <= self.validation_fraction < 1 or self.actor_epochs < 0:
             raise ConfigError("validation_fraction must lie in [0, 1) and actor_epochs be >= 0")
-        if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats, self.far_target_repeats) < 1:
-            raise ConfigError("validate_every, validation_samples, supervisor_help_repeats and far_target_repeats "
-                              "must be >= 1")
+        if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats, self.far_target_repeats,
+               self.recovery_repeats) < 1:
+            raise ConfigError("validate_every, validation_samples, supervisor_help_repeats, far_target_repeats and "
+                              "recovery_repeats must be >= 1")
         if self.far_target_m <= 0:
             raise ConfigError(f"far_target_m must be > 0 metres, got {self.far_target_m}")
         if min(self.supervisor_validation_samples, self.torch_threads, self.supervisor_image_px) < 0:

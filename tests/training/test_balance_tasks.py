@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from racer_real.contracts import Waypoint
-from racer_real.training.data import ImitatedStep, balance_tasks, repeat_far_targets, repeat_help
+from racer_real.dataset.schema import TransitionType
+from racer_real.training.data import ImitatedStep, balance_tasks, repeat_corrections, repeat_far_targets, repeat_help
 
 
 def test_balance_tasks_repeats_the_rarer_tasks_by_the_rounded_ratio():
@@ -26,11 +27,12 @@ def test_balance_tasks_leaves_one_task_alone_and_rejects_mismatched_names():
         balance_tasks(items, ["drawer"] * 3)
 
 
-def _step_to(target_xyz, gripper_xyz=(0.3, 0.0, 0.5)) -> ImitatedStep:
+def _step_to(target_xyz, gripper_xyz=(0.3, 0.0, 0.5), transition=TransitionType.EXPERT) -> ImitatedStep:
     X_BaseEE = np.eye(4)
     X_BaseEE[:3, 3] = gripper_xyz
     action = Waypoint(position=target_xyz, quat_xyzw=(1.0, 0.0, 0.0, 0.0), gripper_open=True, ignore_collision=False)
-    return ImitatedStep(types.SimpleNamespace(X_BaseEE=X_BaseEE, action=action), "goal", "instruction", "task")
+    step = types.SimpleNamespace(X_BaseEE=X_BaseEE, action=action, transition_type=transition)
+    return ImitatedStep(step, "goal", "instruction", "task")
 
 
 def test_far_targets_are_the_approaches_across_the_table_not_the_lifts():
@@ -45,15 +47,27 @@ def test_far_targets_are_the_approaches_across_the_table_not_the_lifts():
         repeat_far_targets(items, steps[:2], 3, 0.08)
 
 
-@pytest.mark.parametrize("balance, far", [(False, 1), (True, 1), (True, 3)])
-def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, balance, far, tmp_path):
+def test_corrections_are_the_recovery_and_intermediate_steps_only():
+    steps = [_step_to((0.3, 0.0, 0.1)), _step_to((0.32, 0.0, 0.5), transition=TransitionType.RECOVERY),
+             _step_to((0.3, 0.0, 0.6), transition=TransitionType.INTERMEDIATE),
+             _step_to((0.3, 0.0, 0.2), transition=TransitionType.PERTURBATION)]
+    items = ["expert", "recovery", "back off", "mistake"]
+    assert repeat_corrections(items, steps, 3) == ["expert"] + ["recovery"] * 3 + ["back off"] * 3 + ["mistake"]
+    assert repeat_corrections(items, steps, 1) == items
+    with pytest.raises(ValueError, match="4 items but 3 steps"):
+        repeat_corrections(items, steps[:3], 2)
+
+
+@pytest.mark.parametrize("balance, far, corrections", [(False, 1, 1), (True, 1, 1), (True, 3, 1), (False, 1, 3)])
+def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, balance, far, corrections, tmp_path):
     from racer_real.training.data import load_split
     from racer_real.training.pipeline import ActorData
     from racer_real.training.recipe import load_recipe
 
     from training_support import write_recipe
 
-    recipe = load_recipe(write_recipe(tmp_path, "count", balance_tasks=balance, far_target_repeats=far))
+    recipe = load_recipe(write_recipe(tmp_path, "count", balance_tasks=balance, far_target_repeats=far,
+                                      recovery_repeats=corrections))
     full = ActorData.build(load_split(store, recipe), recipe.actor(), recipe)
     split = load_split(store, recipe)
     counted = ActorData.build(split, recipe.actor(), recipe, samples=False)  # the supervisor part's data
@@ -62,6 +76,10 @@ def test_actor_data_without_samples_counts_the_same_and_decodes_nothing(store, b
     assert not any("arrays" in vars(step.images) for e in split.train + split.validation for step in e.steps)
     # building the samples leaves no decoded image behind either: the samples hold what they need
     assert not any("arrays" in vars(s.step.images) for s in full.train_steps)
+    if corrections > 1:  # the store's recoveries come up `corrections` times, the same samples
+        recoveries = [s for s in full.train_steps if s.step.transition_type is TransitionType.RECOVERY]
+        assert recoveries and full.train_count == len(full.train_steps) + (corrections - 1) * len(recoveries)
+        assert len({id(sample) for sample in full.train}) == len(full.train_steps)
 
 
 def test_repeat_help_repeats_only_the_catastrophic_samples():

@@ -1,5 +1,7 @@
 """Every shipped recipe loads and builds its configs; bad recipes fail with errors that say what to fix."""
 
+import dataclasses
+
 import pytest
 
 from racer_real.errors import ConfigError
@@ -14,7 +16,7 @@ DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recove
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
-              "actor_two_stage_long", "actor_approach_yaw")
+              "actor_two_stage_long", "actor_approach_yaw", "actor_dagger")
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat")  # more epochs of a trained tiny supervisor, in full
 
 
@@ -60,6 +62,15 @@ def test_shipped_recipe_builds_its_configs(name):
         assert recipe.supervisor().train.variant == recipe.instruction_field
 
 
+def test_the_dagger_stage_one_is_what_approach_yaw_trains_a_second_stage_on():
+    """docs/training.md: a copy of an actor_dagger checkpoint gets approach_yaw's stage two without
+    retraining stage one (`_adopt_stage_one` compares the configs)."""
+    dagger = load_recipe(TRAINING_DIR / "actor_dagger.yaml")
+    two_stage = load_recipe(TRAINING_DIR / "actor_approach_yaw.yaml").actor()
+    assert dagger.actor() == dataclasses.replace(two_stage, stage_two=None)
+    assert dagger.recovery_repeats > 1 and dagger.expert_steps_once and "recovery" in dagger.transitions
+
+
 def test_paper_recipes_carry_the_papers_numbers():
     pre = load_recipe(TRAINING_DIR / "racer_paper.yaml", {"supervisor_overrides": {"pretrained_dir": "/m"}})
     assert pre.actor().width == 512 and len(pre.actor().views) == 5
@@ -85,6 +96,7 @@ def test_scratch_overrides_apply_only_to_scratch():
     ({"scratch_overrides": {"actr": {}}}, "scratch_overrides"),
     ({"supervisor_help_repeats": 0}, "supervisor_help_repeats"),
     ({"far_target_repeats": 0}, "far_target_repeats"),
+    ({"recovery_repeats": 0}, "recovery_repeats"),
     ({"far_target_m": 0.0}, "far_target_m must be > 0"),
 ])
 def test_bad_recipes_name_the_problem(tmp_path, fields, message):
