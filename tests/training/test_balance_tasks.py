@@ -1,5 +1,5 @@
-"""Training data: task balancing, far-target and ask-for-help repeats reuse the rarer samples, never copy them;
-an augmented episode's replayed expert steps can be left to its demo."""
+"""Training data: task balancing, far-target, correction and ask-for-help repeats reuse the rarer samples,
+never copy them; an augmented episode's replayed expert steps can be left to its demo."""
 
 import types
 
