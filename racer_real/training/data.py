@@ -114,14 +114,18 @@ def balance_tasks(items: list, tasks: list[str]) -> list:
     return [item for group in by_task.values() for item in group * max(1, round(largest / len(group)))]
 
 
+def _repeat_where(items: list, steps: list[ImitatedStep], times: int, chosen) -> list:
+    """`items` (one per entry of `steps`) with each whose step `chosen` picks `times` times in all."""
+    if len(items) != len(steps):
+        raise ValueError(f"{len(items)} items but {len(steps)} steps")
+    return [item for item, s in zip(items, steps) for _ in range(times if chosen(s) else 1)]
+
+
 def repeat_far_targets(items: list, steps: list[ImitatedStep], times: int, far_m: float) -> list:
     """`items` (one per entry of `steps`) with each whose step's target lies more than `far_m` from
     the gripper across the table (in x and y) `times` times in all (as references). Those are the
     approaches to the next object; lifts, descents and grasps start above or at their target."""
-    if len(items) != len(steps):
-        raise ValueError(f"{len(items)} items but {len(steps)} steps")
-    far = [is_approach(s.action.position, s.step.X_BaseEE, far_m) for s in steps]
-    return [item for item, is_far in zip(items, far) for _ in range(times if is_far else 1)]
+    return _repeat_where(items, steps, times, lambda s: is_approach(s.action.position, s.step.X_BaseEE, far_m))
 
 
 CORRECTIONS = (TransitionType.RECOVERY, TransitionType.INTERMEDIATE)
@@ -130,9 +134,7 @@ CORRECTIONS = (TransitionType.RECOVERY, TransitionType.INTERMEDIATE)
 def repeat_corrections(items: list, steps: list[ImitatedStep], times: int) -> list:
     """`items` (one per entry of `steps`) with each whose step is a correction after a mistake (a
     recovery or intermediate step) `times` times in all (as references)."""
-    if len(items) != len(steps):
-        raise ValueError(f"{len(items)} items but {len(steps)} steps")
-    return [item for item, s in zip(items, steps) for _ in range(times if s.step.transition_type in CORRECTIONS else 1)]
+    return _repeat_where(items, steps, times, lambda s: s.step.transition_type in CORRECTIONS)
 
 
 def _released(step: ImitatedStep, sample):
