@@ -28,6 +28,10 @@ def build_parser() -> argparse.ArgumentParser:
     start.add_argument("--from-sim", type=Path, metavar="DIR", help="the sim checkpoint (python -m racer_real.train)")
     start.add_argument("--scratch", action="store_true", help="train the same recipe from random weights instead")
     add_training_args(parser, "finetune_tiny.yaml")
+    parser.add_argument("--replay", type=Path, metavar="STORE",
+                        help="also train the actor on this store's corrections (the recipe's replay_transitions, "
+                             "default recovery and intermediate steps), e.g. the sim data the checkpoint learned its "
+                             "recoveries from, so that the few real demos do not unlearn them")
     add_common_args(parser, station=False)
     return parser
 
@@ -36,7 +40,8 @@ def _run(args) -> dict:
     from racer_real.training.pipeline import finetune
 
     report = finetune(recipe_from_args(args), args.store, args.out, from_sim=None if args.scratch else args.from_sim,
-                      stop_after=args.stop_after, progress=not args.no_progress, part=args.part)
+                      stop_after=args.stop_after, progress=not args.no_progress, part=args.part,
+                      replay=args.replay)
     return summarise(report, args.part)
 
 

@@ -29,24 +29,34 @@ logger = logging.getLogger(__name__)
 class Split:
     train: tuple[Episode, ...]
     validation: tuple[Episode, ...]
+    replay: tuple[Episode, ...] = ()  # another store's episodes, trained on beside `train` (--replay)
 
     def summary(self) -> dict:
         def count(episodes):
             return dict(collections.Counter(e.task for e in episodes))
 
         transitions = collections.Counter(s.transition_type.value for e in self.train for s in e.steps)
-        return {"train_episodes": len(self.train), "validation_episodes": len(self.validation),
-                "train_by_task": count(self.train), "validation_by_task": count(self.validation),
-                "train_steps_by_transition": dict(transitions)}
+        summary = {"train_episodes": len(self.train), "validation_episodes": len(self.validation),
+                   "train_by_task": count(self.train), "validation_by_task": count(self.validation),
+                   "train_steps_by_transition": dict(transitions)}
+        if self.replay:
+            summary["replay_by_task"] = count(self.replay)
+        return summary
 
 
-def load_split(store_path: str | Path, recipe: Recipe) -> Split:
-    """The store's episodes of the recipe's tasks, split into train and validation by episode family."""
-    store = EpisodeStore(store_path)
-    episodes = [e for e in store if not recipe.tasks or e.task in recipe.tasks]
+def _recipe_episodes(store_path: str | Path, recipe: Recipe) -> list[Episode]:
+    episodes = [e for e in EpisodeStore(store_path) if not recipe.tasks or e.task in recipe.tasks]
     if not episodes:
         raise DatasetError(f"{store_path} holds no episodes of tasks {list(recipe.tasks) or 'any'}: record some with "
                            "`python -m racer_real.record_demo` or change the recipe's tasks")
+    return episodes
+
+
+def load_split(store_path: str | Path, recipe: Recipe, replay_path: str | Path | None = None) -> Split:
+    """The store's episodes of the recipe's tasks, split into train and validation by episode
+    family; with `replay_path`, that store's episodes of the recipe's tasks as the replay."""
+    episodes = _recipe_episodes(store_path, recipe)
+    replay = tuple(_recipe_episodes(replay_path, recipe)) if replay_path is not None else ()
     families = sorted({e.info.parent_id or e.episode_id for e in episodes})
     n_val = 0
     if recipe.validation_fraction > 0 and len(families) > 1:
@@ -55,7 +65,7 @@ def load_split(store_path: str | Path, recipe: Recipe) -> Split:
     held_out = {families[i] for i in order[:n_val]}
     train = tuple(e for e in episodes if (e.info.parent_id or e.episode_id) not in held_out)
     validation = tuple(e for e in episodes if (e.info.parent_id or e.episode_id) in held_out)
-    return Split(train=train, validation=validation)
+    return Split(train=train, validation=validation, replay=replay)
 
 
 def instruction_for(step, goal: str, field: str) -> str:
@@ -100,6 +110,12 @@ def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
 
     return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field), episode.task)
             for episode in episodes for step in episode.steps if imitated(episode, step)]
+
+
+def training_steps(split: Split, recipe: Recipe) -> list[ImitatedStep]:
+    """The actor's training steps: the split's, then its replay's steps of `recipe.replay_transitions`."""
+    replayed = dataclasses.replace(recipe, transitions=recipe.replay_transitions, expert_steps_once=False)
+    return imitated_steps(split.train, recipe) + imitated_steps(split.replay, replayed)
 
 
 def balance_tasks(items: list, tasks: list[str]) -> list:

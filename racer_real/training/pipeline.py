@@ -27,7 +27,7 @@ import torch
 from racer_real.actor.checkpoint import (CONFIG, STAGE_TWO_DIR, load_checkpoint, load_config, load_train_state,
                                          save_checkpoint, save_config)
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.data import ActorSample
+from racer_real.actor.data import ActorSample, refined_by_stage_two
 from racer_real.actor.language import build_language_encoder
 from racer_real.actor.optim import build_optimizer, warmup_cosine
 from racer_real.actor.policy import ActorPolicy
@@ -37,7 +37,7 @@ from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
                                      repeat_corrections, repeat_far_targets, repeat_help, scene_object_names,
-                                     stage_two_samples, supervisor_samples)
+                                     stage_two_samples, supervisor_samples, training_steps)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -72,7 +72,7 @@ class ActorData:
     def build(cls, split: Split, config: ActorConfig, recipe: Recipe, samples: bool = True) -> "ActorData":
         """`samples=False` keeps only the steps: the supervisor part needs the counts, not the point
         clouds, which are most of the memory (about 2 MB per sample)."""
-        return cls.from_steps(imitated_steps(split.train, recipe),
+        return cls.from_steps(training_steps(split, recipe),
                               spread(imitated_steps(split.validation, recipe), recipe.validation_samples),
                               config, recipe, samples)
 
@@ -121,12 +121,14 @@ def pretrain(recipe: Recipe, store: str | Path, out_dir: str | Path, *, stop_aft
 
 
 def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim: str | Path | None,
-             stop_after: int | None = None, progress: bool = True, part: str = "both") -> TrainingReport:
-    """Fine-tune the checkpoint `from_sim` on `store` (None: the same recipe from scratch, the comparison)."""
+             stop_after: int | None = None, progress: bool = True, part: str = "both",
+             replay: str | Path | None = None) -> TrainingReport:
+    """Fine-tune the checkpoint `from_sim` on `store` (None: the same recipe from scratch, the comparison).
+    `replay`: a store (e.g. the sim data) whose steps of `recipe.replay_transitions` the actor also trains on."""
     if from_sim is None:
         return _run(recipe, store, out_dir, "finetune_scratch", recipe.actor(scratch=True),
                     recipe.supervisor(scratch=True) if recipe.has_supervisor else None, None, stop_after, progress,
-                    part)
+                    part, replay)
     sim = RacerCheckpoint(from_sim).check()
     if Path(from_sim).resolve() == Path(out_dir).resolve():
         raise ConfigError("finetune --out must differ from --from-sim: the sim checkpoint is kept as it is")
@@ -142,11 +144,11 @@ def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim
         saved = load_yaml_file(SupervisorConfig, sim.supervisor_dir / CONFIG_FILE)
         supervisor = recipe.adapt_supervisor(saved, str(sim.supervisor_dir.resolve()))
     return _run(recipe, store, out_dir, "finetune_from_sim", recipe.adapt_actor(sim_actor), supervisor,
-                sim, stop_after, progress, part)
+                sim, stop_after, progress, part, replay)
 
 
 def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, supervisor_config, sim,
-         stop_after: int | None, progress: bool, part: str = "both") -> TrainingReport:
+         stop_after: int | None, progress: bool, part: str = "both", replay=None) -> TrainingReport:
     if part not in PARTS:
         raise ConfigError(f"--part must be one of {PARTS}, got {part!r}")
     if part == "supervisor" and supervisor_config is None:
@@ -155,11 +157,11 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
     out.root.mkdir(parents=True, exist_ok=True)
     with torch_threads(recipe.torch_threads):
         t0 = time.perf_counter()
-        split = load_split(store, recipe)
+        split = load_split(store, recipe, replay)
         data = ActorData.build(split, actor_config, recipe, samples=False)
         if not data.train_steps:
             raise DatasetError(f"{store}: no steps of transition types {list(recipe.transitions)} to train the actor on")
-        actor_config = _with_epochs(actor_config, recipe, data.train_count)
+        actor_config = _with_epochs(actor_config, recipe, data)
         # Stage one's samples (a cloud per step, most of the data time) only while it has steps left:
         # a two-stage run on top of a trained stage one, or resumed inside stage two, crops its own.
         state = load_train_state(out.actor_dir)
@@ -189,7 +191,8 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         actor_done = actor["step"] >= actor_config.total_steps
         finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
-                "data": {"store": str(Path(store).resolve()), **split.summary(), "actor_train_samples": data.train_count,
+                "data": {"store": str(Path(store).resolve()), **split.summary(),
+                         **({"replay_store": str(Path(replay).resolve())} if replay is not None else {}), "actor_train_samples": data.train_count,
                          "actor_validation_samples": len(data.val_steps), **sup_counts},
                 "actor_config": to_plain(actor_config),
                 "supervisor_config": to_plain(supervisor_config) if supervisor_config else None,
@@ -210,18 +213,25 @@ def _actor_on_disk(out: RacerCheckpoint) -> dict:
     return {"start": step, "step": step, "wall_s": 0.0, "metrics": {}}
 
 
-def _with_epochs(config: ActorConfig, recipe: Recipe, n_samples: int) -> ActorConfig:
+def _with_epochs(config: ActorConfig, recipe: Recipe, data: ActorData) -> ActorConfig:
+    """Each stage's steps for `recipe.actor_epochs` passes over its own samples: stage one's
+    (repeated and balanced), and the steps stage two refines (a two-stage actor's second stage
+    crops those only, once each: for the approach refiner a fifth of the steps)."""
     if recipe.actor_epochs <= 0:
         return config
     world = int(os.environ.get("WORLD_SIZE", "1"))
 
-    def epochs(stage: ActorConfig) -> ActorConfig:  # both stages see every step's sample that often
+    def epochs(stage: ActorConfig, n_samples: int) -> ActorConfig:
         steps = max(1, math.ceil(recipe.actor_epochs * n_samples / (stage.train.batch_size * world)))
         train = dataclasses.replace(stage.train, steps=steps, warmup_steps=min(stage.train.warmup_steps, steps // 4))
         return dataclasses.replace(stage, train=train)
 
-    two = epochs(config.stage_two) if config.stage_two is not None else None
-    return dataclasses.replace(epochs(config), stage_two=two)
+    two = None
+    if config.stage_two is not None:
+        refined = sum(refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)
+                      for s in data.train_steps)
+        two = epochs(config.stage_two, refined)
+    return dataclasses.replace(epochs(config, data.train_count), stage_two=two)
 
 
 def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:

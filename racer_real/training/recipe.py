@@ -61,6 +61,10 @@ class Recipe:
     # those steps once, from the demo, and only the augmentation's own steps from the augmented
     # episode: the few augmented scenes do not outweigh the demos', nor fill the memory twice.
     expert_steps_once: bool = False
+    # `finetune --replay STORE`: the steps of STORE of these transitions join the actor's training
+    # steps (never its validation). Fine-tuning a sim actor on a few real demos alone unlearns what
+    # only its sim data taught, e.g. the corrections from its own misses; replaying those keeps it.
+    replay_transitions: tuple[str, ...] = ("recovery", "intermediate")
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1
@@ -83,7 +87,7 @@ class Recipe:
                               f"{VARIANTS}, or set supervisor_config: '' for an actor-only recipe")
         if not self.transitions:
             raise ConfigError("transitions must name at least one of " + ", ".join(TRAINABLE_TRANSITIONS))
-        for t in self.transitions:
+        for t in (*self.transitions, *self.replay_transitions):
             if t not in TRAINABLE_TRANSITIONS:
                 raise ConfigError(f"transition {t!r} cannot be imitated; {closest_names(t, TRAINABLE_TRANSITIONS)}")
         if not 0 <= self.validation_fraction < 1 or self.actor_epochs < 0:

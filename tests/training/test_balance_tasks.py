@@ -150,3 +150,56 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     assert len(stage_two_samples(approaches[:1], stage_two(0.08, tilt_deg=30))) == 1
     assert stage_two_samples([sideways], stage_two(0.08, tilt_deg=30)) == []
     assert len(stage_two_samples([sideways], stage_two(0.08))) == 1
+
+
+def test_a_replay_store_adds_its_corrections_to_training_only(store, tmp_path):
+    from racer_real.errors import ConfigError
+    from racer_real.training.data import load_split, training_steps
+    from racer_real.training.pipeline import ActorData
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "replay"))
+    plain = ActorData.build(load_split(store, recipe), recipe.actor(), recipe, samples=False)
+    split = load_split(store, recipe, replay_path=store)  # the store's recoveries once more, as a replay
+    replayed = ActorData.build(split, recipe.actor(), recipe, samples=False)
+    recoveries = [s for e in split.replay for s in e.steps if s.transition_type is TransitionType.RECOVERY]
+    assert recoveries and len(split.replay) == 6 and split.summary()["replay_by_task"] == {"touch_cube": 3,
+                                                                                          "grasp_cube": 3}
+    assert len(replayed.train_steps) == len(plain.train_steps) + len(recoveries)
+    assert [s.step.transition_type for s in replayed.train_steps[len(plain.train_steps):]] == \
+        [TransitionType.RECOVERY] * len(recoveries)
+    assert len(replayed.val_steps) == len(plain.val_steps)  # validation stays the store's own
+    every = load_recipe(write_recipe(tmp_path, "replay_all", replay_transitions=["expert", "recovery"]))
+    assert len(training_steps(split, every)) == len(training_steps(split, recipe)) + sum(
+        s.action is not None and s.transition_type is TransitionType.EXPERT for e in split.replay for s in e.steps)
+    with pytest.raises(ConfigError, match="transition 'perturbation' cannot be imitated"):
+        load_recipe(write_recipe(tmp_path, "replay_bad", replay_transitions=["perturbation"]))
+
+
+def test_actor_epochs_count_each_stages_own_samples(store, tmp_path):
+    """Stage two trains on the approaches only: its epochs are passes over those, not over stage one's samples."""
+    import dataclasses
+    import math
+
+    from racer_real.actor.data import is_approach
+    from racer_real.training.data import load_split
+    from racer_real.training.pipeline import ActorData, _with_epochs
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "epochs", actor_epochs=4.0, far_target_repeats=3))
+    one = recipe.actor()
+    two = dataclasses.replace(one, stage_two=dataclasses.replace(one, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
+                                                                 refine_open_approaches_m=0.08))
+    data = ActorData.build(load_split(store, recipe), two, recipe, samples=False)
+    approaches = sum(s.step.gripper_open and is_approach(s.action.position, s.step.X_BaseEE, 0.08)
+                     for s in data.train_steps)
+    assert 0 < approaches < len(data.train_steps) < data.train_count  # the far targets are repeated for stage one
+    batch = one.train.batch_size
+    config = _with_epochs(two, recipe, data)
+    assert config.train.steps == math.ceil(4 * data.train_count / batch)
+    assert config.stage_two.train.steps == math.ceil(4 * approaches / batch)
+    assert _with_epochs(one, recipe, data).train.steps == config.train.steps and config.stage_two.name == one.name

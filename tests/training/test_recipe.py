@@ -16,7 +16,7 @@ DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recove
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
-              "actor_two_stage_long", "actor_approach_yaw", "actor_dagger")
+              "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger")
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat")  # more epochs of a trained tiny supervisor, in full
 
 
@@ -107,6 +107,22 @@ def test_bad_recipes_name_the_problem(tmp_path, fields, message):
 def test_missing_config_file_is_named(tmp_path):
     with pytest.raises(ConfigError, match="nope.yaml"):
         load_recipe(write_recipe(tmp_path, "bad", actor_config="nope.yaml"))
+
+
+def test_the_dagger_fine_tune_keeps_the_sim_architecture_and_scratch_builds_it():
+    import dataclasses
+
+    sim = load_recipe(TRAINING_DIR / "actor_approach_yaw.yaml").actor()  # runs/dagger_two's config
+    recipe = load_recipe(TRAINING_DIR / "finetune_dagger.yaml")
+
+    def architecture(config):
+        return dataclasses.replace(config, train=None, stage_two=dataclasses.replace(config.stage_two, train=None))
+
+    for tuned in (recipe.adapt_actor(sim), recipe.actor(scratch=True)):
+        assert architecture(tuned) == architecture(sim)
+    tuned, scratch = recipe.adapt_actor(sim), recipe.actor(scratch=True)
+    assert tuned.train.lr == tuned.stage_two.train.lr < sim.train.lr == scratch.train.lr == scratch.stage_two.train.lr
+    assert recipe.actor_epochs > 0 and recipe.replay_transitions == ("recovery", "intermediate")
 
 
 def test_every_recipe_is_tested():

@@ -87,9 +87,10 @@ def test_scratch_trains_the_same_recipe_from_random_weights(sim_checkpoint, stor
     recipe = write_recipe(folder, "scratch", supervisor_config="", instruction_field="none", actor_epochs=0.5)
     out = tmp_path / "scratch"
     assert finetune_cmd.main(["--scratch", str(store), "--out", str(out), "--recipe", str(recipe),
-                              "--no-progress"]) == 0
+                              "--replay", str(store), "--no-progress"]) == 0
     card = RacerCheckpoint(out).card()
     assert card["mode"] == "finetune_scratch" and card["supervisor_config"] is None
+    assert card["data"]["replay_store"] == str(store.resolve()) and sum(card["data"]["replay_by_task"].values()) == 6
     backend = load_backend(out)
     assert backend.supervisor is None
     obs = episode(1, "grasp_cube").steps[0].observation
