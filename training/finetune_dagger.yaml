@@ -1,12 +1,13 @@
 # Few-shot fine-tune of the two-stage DAgger actor (runs/dagger_two: actor_dagger.yaml's stage one,
 # actor_approach_yaw.yaml's stage two) on 15 demos per task in the twin's real domain, each with 3
-# perturbations; --scratch trains the same two-stage architecture from random weights on the same
-# data and steps, the comparison. Actor only: served with oracle instructions, or with a supervisor
-# fine-tuned by finetune_hour.yaml (--part supervisor).
+# perturbations; --scratch trains the same two-stage architecture from random weights for the same
+# epochs of the real demos (no replay), the comparison. Actor only: evaluate with oracle instructions.
 #   python -m racer_real.record_demo --sim --domain real --task all --demos 15 --perturbations 3 --out data/real15
 #   python -m racer_real.annotate data/real15
-#   python -m racer_real.finetune --from-sim runs/dagger_two data/real15 --replay data/dagger540 --out runs/ft_dagger --recipe training/finetune_dagger.yaml
-#   python -m racer_real.finetune --scratch data/real15 --out runs/scratch_dagger --recipe training/finetune_dagger.yaml
+#   python -m racer_real.finetune --from-sim runs/dagger_two data/real15 --replay data/dagger540 \
+#       --out runs/ft_dagger3 --recipe training/finetune_dagger.yaml --part actor
+#   python -m racer_real.finetune --scratch data/real15 --out runs/scratch_dagger \
+#       --recipe training/finetune_dagger.yaml --part actor
 # A gentler learning rate than finetune_hour's LAMB 1.5e-3: the sim actor already reaches its
 # keyframes; the real domain moves its points by about a centimetre (the calibration error) and
 # recolours the scene, which a few hundred steps at lr 3e-4 learn. `--replay data/dagger540` (the

@@ -192,8 +192,9 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         finished = actor_done and (supervisor_config is None or (out.supervisor_dir / VALIDATION_FILE).is_file())
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
                 "data": {"store": str(Path(store).resolve()), **split.summary(),
-                         **({"replay_store": str(Path(replay).resolve())} if replay is not None else {}), "actor_train_samples": data.train_count,
-                         "actor_validation_samples": len(data.val_steps), **sup_counts},
+                         **({"replay_store": str(Path(replay).resolve())} if replay is not None else {}),
+                         "actor_train_samples": data.train_count, "actor_validation_samples": len(data.val_steps),
+                         **sup_counts},
                 "actor_config": to_plain(actor_config),
                 "supervisor_config": to_plain(supervisor_config) if supervisor_config else None,
                 "metrics": metrics, "wall_time_s": wall, "finished": finished,

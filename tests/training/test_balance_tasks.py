@@ -202,4 +202,4 @@ def test_actor_epochs_count_each_stages_own_samples(store, tmp_path):
     config = _with_epochs(two, recipe, data)
     assert config.train.steps == math.ceil(4 * data.train_count / batch)
     assert config.stage_two.train.steps == math.ceil(4 * approaches / batch)
-    assert _with_epochs(one, recipe, data).train.steps == config.train.steps and config.stage_two.name == one.name
+    assert _with_epochs(one, recipe, data).train.steps == config.train.steps  # a one-stage actor: stage one's alone

@@ -110,8 +110,6 @@ def test_missing_config_file_is_named(tmp_path):
 
 
 def test_the_dagger_fine_tune_keeps_the_sim_architecture_and_scratch_builds_it():
-    import dataclasses
-
     sim = load_recipe(TRAINING_DIR / "actor_approach_yaw.yaml").actor()  # runs/dagger_two's config
     recipe = load_recipe(TRAINING_DIR / "finetune_dagger.yaml")
 
