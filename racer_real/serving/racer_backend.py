@@ -19,12 +19,14 @@ the instruction, as it did in training (`instruction_field: none`).
                                     # position or rotation (the other stays stage one's)
     actor_stage_two_max_shift_m: 0  # > 0: stage two's position only within this of stage one's per axis
     actor_stage_two_augmentations: 1  # > 1: test-time augmentation of stage two's crops too
+    supervisor_help_bias: 0  # > 0: logits added to the supervisor's call for help (Supervisor's help_bias)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import time
 from pathlib import Path
 
@@ -53,6 +55,7 @@ class RacerBackendConfig:
     actor_stage_two_answers: str = "pose"  # ActorPolicy's stage_two_answers: pose, position or rotation
     actor_stage_two_max_shift_m: float = 0.0  # ActorPolicy's stage_two_max_shift_m: 0 = no limit
     actor_stage_two_augmentations: int = 1  # ActorPolicy's stage_two_augmentations: 1 = none
+    supervisor_help_bias: float = 0.0  # Supervisor's help_bias: 0 = its plain greedy reply
 
     def __post_init__(self):
         for key in ("actor_augmentations", "actor_stage_two_augmentations"):
@@ -64,6 +67,8 @@ class RacerBackendConfig:
         if self.actor_stage_two_max_shift_m < 0:
             raise ConfigError(f"actor_stage_two_max_shift_m must be >= 0 (0 = no limit), "
                               f"got {self.actor_stage_two_max_shift_m}")
+        if not math.isfinite(self.supervisor_help_bias):
+            raise ConfigError(f"supervisor_help_bias must be a finite number of logits, got {self.supervisor_help_bias}")
         if self.kind != BACKEND_KIND:
             raise ConfigError(f"RacerBackendConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
         if not self.actor:
@@ -99,7 +104,7 @@ class RacerBackend(PolicyBackend):
                                             stage_two_augmentations=config.actor_stage_two_augmentations)
         supervisor = None
         if config.supervisor:
-            supervisor = Supervisor.from_pretrained(root / config.supervisor)
+            supervisor = Supervisor.from_pretrained(root / config.supervisor, help_bias=config.supervisor_help_bias)
             supervisor.model.model.to(device)
         card = {}
         if (root / "model_card.json").is_file():

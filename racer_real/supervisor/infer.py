@@ -11,7 +11,8 @@ import torch
 
 from racer_real.config import load_yaml_file
 from racer_real.errors import ConfigError
-from racer_real.language.prompt import SupervisorOutput, build_prompt, parse_reply
+from racer_real.language.prompt import (CATASTROPHIC_OPENING, FAILURE_OPENING, SupervisorOutput, build_prompt,
+                                       parse_reply)
 from racer_real.supervisor.config import SupervisorConfig
 from racer_real.supervisor.encoding import encode_prompt
 from racer_real.supervisor.model import SupervisorModel, load_pretrained
@@ -21,15 +22,24 @@ logger = logging.getLogger(__name__)
 
 
 class Supervisor:
-    """Writes the next instruction with greedy `generate()` (deterministic for a given input)."""
+    """Writes the next instruction with greedy `generate()` (deterministic for a given input).
 
-    def __init__(self, model: SupervisorModel, config: SupervisorConfig):
+    `help_bias` > 0 makes it readier to ask for help: added to the logit of the token where the
+    catastrophic opening ("The robot failed and the scene is beyond recovery.") parts from the
+    failure opening, when the reply has got that far (`generate`'s `sequence_bias`). The
+    decision threshold of a help classifier, in logits: calibrate it on episodes neither trained
+    nor tested on (`python -m racer_real.training.heldout --split all --help-bias B`).
+    """
+
+    def __init__(self, model: SupervisorModel, config: SupervisorConfig, help_bias: float = 0.0):
         self._model = model
         self.config = config
         self._model.model.eval()
+        self.help_bias = help_bias
+        self._sequence_bias = {help_branch_tokens(model.tokenizer): help_bias} if help_bias else None
 
     @classmethod
-    def from_pretrained(cls, directory: str | os.PathLike) -> "Supervisor":
+    def from_pretrained(cls, directory: str | os.PathLike, help_bias: float = 0.0) -> "Supervisor":
         """Load what `train_supervisor` saved (a merged model, or an adapter on `pretrained_dir`)."""
         directory = Path(directory)
         config_path = directory / CONFIG_FILE
@@ -44,7 +54,7 @@ class Supervisor:
                                     processor=base.processor)
         else:
             model = load_pretrained(directory, config.architecture, config.torch_dtype)
-        return cls(model, config)
+        return cls(model, config, help_bias)
 
     @property
     def model(self) -> SupervisorModel:
@@ -57,7 +67,7 @@ class Supervisor:
         device = next(self._model.model.parameters()).device
         enc = {k: v.to(device) for k, v in enc.items()}
         out = self._model.model.generate(**enc, max_new_tokens=max_new_tokens or self.config.train.max_new_tokens,
-                                         do_sample=False)
+                                         do_sample=False, sequence_bias=self._sequence_bias)
         new_tokens = out[0, enc["input_ids"].shape[1]:]
         return self._model.tokenizer.decode(new_tokens, skip_special_tokens=True).strip()
 
@@ -69,3 +79,12 @@ class Supervisor:
         if not output.well_formed:
             logger.warning("supervisor reply is not in the expected form: %r", reply[:200])
         return output
+
+
+def help_branch_tokens(tokenizer) -> tuple[int, ...]:
+    """The reply's tokens up to and including the first where the catastrophic opening differs
+    from the failure opening (tokenized as training appends a target: after a space)."""
+    help_ids = tokenizer(" " + CATASTROPHIC_OPENING, add_special_tokens=False)["input_ids"]
+    failure_ids = tokenizer(" " + FAILURE_OPENING, add_special_tokens=False)["input_ids"]
+    split = next(i for i, (a, b) in enumerate(zip(help_ids, failure_ids)) if a != b)
+    return tuple(help_ids[:split + 1])

@@ -7,6 +7,12 @@ trained with, so none of these episodes was trained on), every supervisor sample
 --samples N spread through them): instruction agreement and its parts (movement directions,
 gripper action, target object, parsed from both texts), assessment accuracy, ask-for-help recall
 on the catastrophic steps and false alarms on the others, per task and overall.
+
+`--help-bias B` scores the supervisor as served with `supervisor_help_bias: B` in backend.yaml
+(readier to ask for help). Choose B on a store of other scenes, never trained on, scored whole
+(`--split all`), then report the held-out split at that B:
+
+    python -m racer_real.training.heldout runs/sup data/calib_help --split all --help-bias 2
 """
 
 from __future__ import annotations
@@ -30,6 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("checkpoint", type=Path, help="RACER checkpoint folder with a supervisor/ (train's --out)")
     parser.add_argument("store", type=Path, help="the store it trained on (or one with the same episode families)")
     parser.add_argument("--recipe", type=Path, help="recipe whose split to use (default: the checkpoint's recipe.yaml)")
+    parser.add_argument("--split", choices=("validation", "all"), default="validation",
+                        help="validation: the recipe's held-out episodes (default); all: every episode of the store "
+                             "(one the supervisor never trained on, e.g. for choosing --help-bias)")
+    parser.add_argument("--help-bias", type=float, default=0.0,
+                        help="logits added to the call for help, as backend.yaml's supervisor_help_bias (default 0)")
     parser.add_argument("--samples", type=int, help="score this many held-out samples, spread evenly (default: all)")
     parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -61,15 +72,16 @@ def _run(args) -> dict:
         raise ConfigError(f"{args.checkpoint} has no supervisor/ to score; give a checkpoint trained with one")
     recipe = load_recipe(args.recipe or checkpoint.root / RECIPE_FILE)
     torch.set_num_threads(args.threads)
-    validation = load_split(args.store, recipe).validation
-    samples = supervisor_samples(validation, recipe)
+    split = load_split(args.store, recipe)
+    episodes = split.validation if args.split == "validation" else split.train + split.validation
+    samples = supervisor_samples(episodes, recipe)
     if args.samples is not None:
         samples = spread(samples, args.samples)
     if not samples:
         raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
                           "(python -m racer_real.annotate) or raise the recipe's validation_fraction")
-    names = scene_object_names(validation)
-    supervisor = Supervisor.from_pretrained(checkpoint.supervisor_dir)
+    names = scene_object_names(episodes)
+    supervisor = Supervisor.from_pretrained(checkpoint.supervisor_dir, help_bias=args.help_bias)
     replies = supervisor_replies(supervisor, samples, progress=lambda items: progress_bar(
         items, desc="held-out", unit="sample", disable=args.no_progress))
     per_task = {}
@@ -77,10 +89,13 @@ def _run(args) -> dict:
         picked = [(s, r) for s, r in zip(samples, replies) if s.task == task]
         per_task[task] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
     per_task["all"] = reply_metrics(samples, replies, names)
-    print(f"{args.checkpoint}: {len(samples)} held-out samples of {len(validation)} episodes in {args.store}")
+    which = "held-out" if args.split == "validation" else "all"
+    print(f"{args.checkpoint}: {len(samples)} {which} samples of {len(episodes)} episodes in {args.store}, "
+          f"help bias {args.help_bias:g}")
     print(table(per_task))
     return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
-            "validation_episodes": len(validation), "metrics": per_task, "ok": True}
+            "split": args.split, "help_bias": args.help_bias,
+            "episodes": len(episodes), "metrics": per_task, "ok": True}
 
 
 def main(argv=None) -> int:

@@ -51,7 +51,14 @@ def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     result = json.loads((tmp_path / "h.json").read_text())
     card = json.loads((out / "model_card.json").read_text())
     overall = result["metrics"]["all"]
-    assert result["validation_episodes"] == card["data"]["validation_episodes"] >= 1
+    assert result["episodes"] == card["data"]["validation_episodes"] >= 1
+    assert result["split"] == "validation" and result["help_bias"] == 0
     assert overall["samples"] == sum(m["samples"] for task, m in result["metrics"].items() if task != "all")
     assert 0 <= overall["instruction_agreement"] <= 1 and 0 <= overall["assessment_accuracy"] <= 1
+    # The whole store (as for a calibration store the supervisor never saw), readier to ask for help.
+    assert heldout.main([str(out), str(store), "--threads", "1", "--no-progress", "--split", "all",
+                         "--help-bias", "3", "--json", str(tmp_path / "all.json")]) == 0
+    whole = json.loads((tmp_path / "all.json").read_text())
+    assert whole["episodes"] == card["data"]["train_episodes"] + card["data"]["validation_episodes"]
+    assert whole["metrics"]["all"]["samples"] > overall["samples"] and whole["help_bias"] == 3
     assert heldout.main([str(out / "actor"), str(store), "--no-progress"]) != 0  # not a checkpoint folder

@@ -75,11 +75,12 @@ def test_finetune_from_sim_starts_from_the_sim_weights_and_serves(sim_checkpoint
                                         observation=obs))
     assert override.instruction == "Move up a little." and override.waypoint is not None
     # An actor trained on the experts' half-turn labels is served with the least wrist turn, and
-    # backend.yaml's actor options reach the actor.
-    assert backend.actor.least_turn
-    (out / "backend.yaml").write_text((out / "backend.yaml").read_text().replace("actor_least_turn: true",
-                                                                                "actor_least_turn: false"))
-    assert not load_backend(out).actor.least_turn
+    # backend.yaml's actor and supervisor options reach them.
+    assert backend.actor.least_turn and backend.supervisor.help_bias == 0
+    (out / "backend.yaml").write_text((out / "backend.yaml").read_text().replace(
+        "actor_least_turn: true", "actor_least_turn: false\nsupervisor_help_bias: 2.5"))
+    served = load_backend(out)
+    assert not served.actor.least_turn and served.supervisor.help_bias == 2.5
 
 
 def test_scratch_trains_the_same_recipe_from_random_weights(sim_checkpoint, store, tmp_path):
