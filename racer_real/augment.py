@@ -2,10 +2,11 @@
 
     python -m racer_real.augment data/sim_demos --out data/sim_aug --candidates 20 --keep 5 --json aug.json
 
-For every sim expert demo: crucial keyframes -> perturbations (the paper's distributions) ->
-rollouts in the twin (expert prefix, mistake, one- or two-step recovery, rest of the expert);
-successful rollouts are kept (up to --keep of --candidates per keyframe), catastrophic ones are
-stored labelled as such. Real episodes are only checked and labelled (no rollouts). Parallel
+For every expert demo recorded in the twin: crucial keyframes -> perturbations (the paper's
+distributions) -> rollouts in the twin (expert prefix, mistake, one- or two-step recovery, rest of
+the expert); successful rollouts are kept (up to --keep of --candidates per keyframe), catastrophic
+ones are stored labelled as such. Demos of the twin's "real" domain roll out there (--domain real).
+Episodes of a real arm are only checked and labelled (no rollouts). Parallel
 over episodes (--workers, default all cores), resumable (rerun the same command), deterministic
 for a --seed. Details: docs/augment_annotate.md.
 """
@@ -79,7 +80,7 @@ def _run(args) -> dict:
     settings = RunSettings(source=str(args.store), out=str(args.out or args.store), config=config, seed=args.seed,
                            scenario=str(args.scenario) if args.scenario else None,
                            camera_pose=tuple(args.camera_pose) if args.camera_pose else None,
-                           mistakes_from=str(args.mistakes_from) if args.mistakes_from else None)
+                           domain=args.domain, mistakes_from=str(args.mistakes_from) if args.mistakes_from else None)
     result = augment_store(settings, workers=args.workers, limit=args.limit, progress=not args.no_progress)
     table = _table(result)
     p = config.perturbation

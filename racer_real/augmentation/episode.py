@@ -29,9 +29,15 @@ def episode_rng(seed: int, episode_id: str) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(episode_id.encode())])
 
 
+def recorded_in_twin(episode: Episode) -> bool:
+    """Recorded in the Drake twin, in either of its domains (the twin's calibration refs start with
+    "sim:"; a real camera's name its calibration file): such an episode can be rolled out again."""
+    return episode.info.domain.value == "sim" or episode.info.calibration_ref.startswith("sim:")
+
+
 def is_expert_demo(episode: Episode) -> bool:
-    """A source for rollouts: a sim demo of only expert steps that is not itself derived."""
-    return (episode.info.parent_id is None and episode.info.domain.value == "sim"
+    """A source for rollouts: a twin demo of only expert steps that is not itself derived."""
+    return (episode.info.parent_id is None and recorded_in_twin(episode)
             and all(s.transition_type is TransitionType.EXPERT for s in episode.steps) and len(episode.steps) >= 2)
 
 

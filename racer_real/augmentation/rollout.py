@@ -80,8 +80,7 @@ def snapshot(station: "DrakeStation") -> Snapshot:
 def render(station: "DrakeStation", snap: Snapshot) -> Observation:
     """Pose the plant as in `snap` and render the camera (the station must be reset afterwards)."""
     station.plant.SetPositions(station.plant_context, snap.q_plant)
-    frame = station.camera.capture()
-    return Observation.from_parts(frame, snap.arm, station.X_BaseCamera, "sim:ground_truth")
+    return station.observation_of(station.camera.capture(), snap.arm)
 
 
 _UNSET = object()

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from racer_real.augmentation.config import AugmentConfig
-from racer_real.augmentation.episode import META_KEY, augment_episode, is_expert_demo
+from racer_real.augmentation.episode import META_KEY, augment_episode, is_expert_demo, recorded_in_twin
 from racer_real.augmentation.real import check_and_label
 from racer_real.cli import progress_bar
 from racer_real.config import atomic_write_text, to_plain
@@ -48,6 +48,7 @@ class RunSettings:
     seed: int = 0
     scenario: str | None = None
     camera_pose: tuple[float, ...] | None = None
+    domain: str | None = None  # "sim" or "real": the twin's domain to roll out in (None: the scenario's)
     mistakes_from: str | None = None  # a servable checkpoint whose own misses are candidates too (policy.py)
 
 
@@ -56,7 +57,7 @@ def _run_identity(settings: RunSettings) -> dict:
     mistakes_from = str(Path(settings.mistakes_from).resolve()) if settings.mistakes_from else None
     return json.loads(json.dumps({"config": to_plain(settings.config), "seed": settings.seed,
                                   "scenario": settings.scenario, "camera_pose": settings.camera_pose,
-                                  "mistakes_from": mistakes_from}))
+                                  "domain": settings.domain, "mistakes_from": mistakes_from}))
 
 
 def _check_run(out: EpisodeStore, settings: RunSettings) -> None:
@@ -109,7 +110,7 @@ def _work_one(settings: RunSettings, cache: dict, episode_id: str, keys: frozens
     source, out = EpisodeStore(settings.source), EpisodeStore(settings.out)
     episode = source.load(episode_id)
     if episode.task not in cache:
-        scenario = load_scenario(settings.scenario, camera_pose=settings.camera_pose)
+        scenario = load_scenario(settings.scenario, camera_pose=settings.camera_pose, domain=settings.domain)
         cache[episode.task] = DrakeStation(scenario, task=episode.task, seed=settings.seed)
     if settings.mistakes_from and _PREDICTOR not in cache:
         from racer_real.augmentation.policy import load_predictor
@@ -145,12 +146,27 @@ def _worker(settings: RunSettings, jobs, results, parent_pid: int) -> None:
             results.put(("error", {"episode": episode_id, "error": f"{type(e).__name__}: {e}"}))
 
 
+def _check_domains(episodes, domain: str, source: str) -> None:
+    """Every demo to roll out was recorded in the twin's domain the rollouts run in: in another,
+    the same actions would render other images."""
+    for episode in episodes:
+        if is_expert_demo(episode) and episode.info.domain.value != domain:
+            raise ConfigError(f"{episode.episode_id} of {source} was recorded in the twin's "
+                              f"{episode.info.domain.value!r} domain, and this augment rolls out in its {domain!r} "
+                              f"domain: rerun with --domain {episode.info.domain.value} (a store of both domains: "
+                              "augment each domain's demos into a store of their own)")
+
+
 def augment_store(settings: RunSettings, workers: int, limit: int | None = None, progress: bool = True) -> dict:
+    from racer_real.station import load_scenario
+
     source = EpisodeStore(settings.source)
+    episodes = [source.load(episode_id) for episode_id in source.episode_ids()]
+    _check_domains(episodes, load_scenario(settings.scenario, domain=settings.domain).domain.name, settings.source)
     if settings.mistakes_from:  # before OUT is made: a policy that cannot be asked fails every source
         from racer_real.augmentation.policy import check_instructions
 
-        demo = next((e for e in map(source.load, source.episode_ids()) if is_expert_demo(e)), None)
+        demo = next((e for e in episodes if is_expert_demo(e)), None)
         if demo is not None:
             check_instructions(demo, settings.mistakes_from)
     out = EpisodeStore(settings.out, create=True)
@@ -158,14 +174,13 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
     done = _load_done(out)
     existing = _existing_keys(out)
     real, jobs, skipped = [], [], 0
-    for episode_id in source.episode_ids():
-        episode = source.load(episode_id)
+    for episode in episodes:
         if _is_done(done, episode):
             skipped += 1
-        elif episode.info.domain.value == "real":
-            real.append(episode_id)
+        elif not recorded_in_twin(episode):
+            real.append(episode.episode_id)
         elif is_expert_demo(episode):
-            jobs.append(episode_id)
+            jobs.append(episode.episode_id)
     jobs = jobs[:limit] if limit is not None else jobs
     started = time.time()
     summaries, errors = [], []

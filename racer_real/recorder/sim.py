@@ -24,7 +24,6 @@ from racer_real.recorder.protocol import (META_KEY, MOTION_REFUSALS, RecorderCon
 
 logger = logging.getLogger(__name__)
 
-SIM_CALIBRATION_REF = "sim:ground_truth"
 
 
 class DemoFailed(RacerError):
@@ -46,7 +45,7 @@ class ScriptedOperator(Operator):
             raise ConfigError(f"this station runs task {s.task.name!r}, not {scene.task!r}")
         s.reset(seed=scene.seed, variation=scene.variation)
         return EpisodeInfo(task=s.task.name, goal=s.variation.goal, variation=s.variation.index, domain=self.domain,
-                           calibration_ref=SIM_CALIBRATION_REF, seed=scene.seed,
+                           calibration_ref=s.domain.calibration_ref, seed=scene.seed,
                            scene_objects=tuple(s.task.scene_objects(s)))
 
     def observe(self) -> Observation:

@@ -244,9 +244,12 @@ class DrakeStation:
         return self.task.expert(self, self.variation)
 
     def observe(self) -> Observation:
-        frame = self.camera.capture()
+        return self.observation_of(self.camera.capture(), self.arm.get_state())
+
+    def observation_of(self, frame, arm_state) -> Observation:
+        """What the station reports for a frame it rendered and the arm's state then."""
         # Outside the sim domain the reported pose carries the domain's calibration error.
-        return Observation.from_parts(frame, self.arm.get_state(), self.domain.reported_camera_pose(self.X_BaseCamera),
+        return Observation.from_parts(frame, arm_state, self.domain.reported_camera_pose(self.X_BaseCamera),
                                       self.domain.calibration_ref)
 
     @property
