@@ -10,6 +10,8 @@
 #   python -m racer_real.train data/aug120help --out runs/sup_help_scratch \
 #       --recipe training/supervisor_help_scratch.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_help_scratch data/aug120help
+# Measured (docs/training.md): 42.4 min on the 2-core VM; held out 81.7% agreement, 93.4% assessment,
+# help on 11 of 16 catastrophic steps, 1.8% false help.
 name: supervisor_help_scratch
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
@@ -17,7 +19,7 @@ supervisor_overrides:
   tiny:
     image_size: 112      # 49 image tokens: ~0.9 s per step of 8 on two threads
   train:
-    epochs: 5
+    epochs: 6
     batch_size: 8
     lr: 1.0e-3
     warmup_steps: 50

@@ -68,7 +68,8 @@ class RacerBackendConfig:
             raise ConfigError(f"actor_stage_two_max_shift_m must be >= 0 (0 = no limit), "
                               f"got {self.actor_stage_two_max_shift_m}")
         if not math.isfinite(self.supervisor_help_bias):
-            raise ConfigError(f"supervisor_help_bias must be a finite number of logits, got {self.supervisor_help_bias}")
+            raise ConfigError(f"supervisor_help_bias must be a finite number of logits, "
+                              f"got {self.supervisor_help_bias}")
         if self.kind != BACKEND_KIND:
             raise ConfigError(f"RacerBackendConfig needs kind {BACKEND_KIND!r}, got {self.kind!r}")
         if not self.actor:
