@@ -6,7 +6,8 @@ The store's validation split by the checkpoint's own recipe (the validation_frac
 trained with, so none of these episodes was trained on), every supervisor sample in it (or
 --samples N spread through them): instruction agreement and its parts (movement directions,
 gripper action, target object, parsed from both texts), assessment accuracy, ask-for-help recall
-on the catastrophic steps and false alarms on the others, per task and overall.
+on the catastrophic steps and false alarms on the others, per task and overall; `--json` also
+keeps every reply beside its target.
 
 `--help-bias B` scores the supervisor as served with `supervisor_help_bias: B` in backend.yaml
 (readier to ask for help). Choose B on a store of other scenes, never trained on, scored whole
@@ -93,9 +94,13 @@ def _run(args) -> dict:
     print(f"{args.checkpoint}: {len(samples)} {which} samples of {len(episodes)} episodes in {args.store}, "
           f"help bias {args.help_bias:g}")
     print(table(per_task))
+    # Every reply beside what it should have said, so the misses can be read afterwards (--json).
+    replies_out = [{"episode": s.episode_id, "step": s.step_index, "task": s.task, "target": s.target,
+                    "reply": r.raw, "help_expected": s.ask_for_help, "help_asked": r.ask_for_help}
+                   for s, r in zip(samples, replies)]
     return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
             "split": args.split, "help_bias": args.help_bias,
-            "episodes": len(episodes), "metrics": per_task, "ok": True}
+            "episodes": len(episodes), "metrics": per_task, "replies": replies_out, "ok": True}
 
 
 def main(argv=None) -> int:

@@ -53,6 +53,8 @@ def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     overall = result["metrics"]["all"]
     assert result["episodes"] == card["data"]["validation_episodes"] >= 1
     assert result["split"] == "validation" and result["help_bias"] == 0
+    assert len(result["replies"]) == result["metrics"]["all"]["samples"]
+    assert {"target", "reply", "help_expected", "help_asked"} <= set(result["replies"][0])
     assert overall["samples"] == sum(m["samples"] for task, m in result["metrics"].items() if task != "all")
     assert 0 <= overall["instruction_agreement"] <= 1 and 0 <= overall["assessment_accuracy"] <= 1
     # The whole store (as for a calibration store the supervisor never saw), readier to ask for help.
