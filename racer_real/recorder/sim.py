@@ -25,7 +25,6 @@ from racer_real.recorder.protocol import (META_KEY, MOTION_REFUSALS, RecorderCon
 logger = logging.getLogger(__name__)
 
 
-
 class DemoFailed(RacerError):
     """The expert did not succeed in any of the scenes tried for a demo."""
 
