@@ -8,6 +8,8 @@
 #   python -m racer_real.train data/aug240help --out runs/sup_help_double \
 #       --recipe training/supervisor_help_double.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_help_double data/aug240help
+# Measured (docs/training.md): 64.1 min on the 2-core VM; held out at the help bias the calibration store
+# chose (4): 84.5% agreement, 94.4% assessment, help on 13 of 16 catastrophic steps, 2.5% false help.
 name: supervisor_help_double
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
