@@ -17,7 +17,7 @@ actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
 supervisor_overrides:
   tiny:
-    image_size: 112      # 49 image tokens: ~0.9 s per step of 8 on two threads
+    image_size: 112      # 49 image tokens: ~0.5 s per step of 8 on two threads
   train:
     epochs: 6
     batch_size: 8
