@@ -9,6 +9,8 @@
 #   python -m racer_real.train data/aug360help --out runs/sup_help_two_seeds \
 #       --recipe training/supervisor_help_two_seeds.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_help_two_seeds data/aug360help
+# Measured (docs/training.md): 105 min on the 2-core VM; worse than supervisor_help_double on the same
+# held-out samples at the chosen help bias 4 (79.7% against 83.6% agreement, help on 23 against 27 of 31).
 name: supervisor_help_two_seeds
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
