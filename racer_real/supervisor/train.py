@@ -106,6 +106,10 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
         done = step + 1
         if done % settings.checkpoint_every == 0 and done < total_steps:
             _save_checkpoint(out_dir, done, supervisor, optimizer, scheduler, settings.keep_checkpoints)
+            if not progress:  # runs in the background: say where it is, as the bar would
+                recent = losses[-settings.checkpoint_every:]
+                logger.info("supervisor step %d of %d: loss %.3f, %.2f s per step", done, total_steps,
+                            sum(recent) / len(recent), (time.perf_counter() - t0) / (done - start_step))
     bar.close()
     _save_checkpoint(out_dir, total_steps, supervisor, optimizer, scheduler, settings.keep_checkpoints)
     _save_final(out_dir, config, supervisor)

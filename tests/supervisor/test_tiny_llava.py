@@ -1,6 +1,7 @@
 """The default supervisor: a tiny LlavaForConditionalGeneration trained from scratch on this CPU."""
 
 import dataclasses
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -29,13 +30,16 @@ def samples(episodes):
     return list(samples_from_episodes(episodes, "rich", image_size=(64, 64)))
 
 
-def test_trains_saves_loads_and_resumes(samples, tmp_path):
+def test_trains_saves_loads_and_resumes(samples, tmp_path, caplog):
+    caplog.set_level(logging.INFO, logger="racer_real.supervisor.train")
     config = SupervisorConfig(tiny=SMALL, train=TrainSettings(batch_size=4, max_steps=8, lr=3e-3, warmup_steps=2,
                                                               checkpoint_every=4, max_new_tokens=12))
     result = train_supervisor(config, samples, tmp_path, progress=False)
     assert result.steps == 8 and len(result.losses) == 8
     assert np.mean(result.losses[-2:]) < 0.8 * np.mean(result.losses[:2])  # loss drops from scratch
     assert latest_checkpoint(tmp_path).name == "checkpoint-000008"
+    # Without a bar (a background run) each checkpoint says where training is.
+    assert any("supervisor step 4 of 8: loss" in r.getMessage() for r in caplog.records)
 
     supervisor = Supervisor.from_pretrained(tmp_path)
     s = samples[1]
