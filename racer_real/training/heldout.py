@@ -14,13 +14,20 @@ keeps every reply beside its target.
 (`--split all`), then report the held-out split at that B:
 
     python -m racer_real.training.heldout runs/sup data/calib_help --split all --help-bias 2
+
+`--images shuffled` gives every sample the image of another sample of the same split (a fixed
+permutation): the scores a supervisor keeps without its own image are what it reads from the text
+alone. If they do not drop, it is not looking.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from racer_real.cli import add_common_args, progress_bar, run_command
 
@@ -42,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "(one the supervisor never trained on, e.g. for choosing --help-bias)")
     parser.add_argument("--help-bias", type=float, default=0.0,
                         help="logits added to the call for help, as backend.yaml's supervisor_help_bias (default 0)")
+    parser.add_argument("--images", choices=("own", "shuffled"), default="own",
+                        help="own: each sample's front image (default); shuffled: another sample's, to measure "
+                             "how much of the score the image carries")
     parser.add_argument("--samples", type=int, help="score this many held-out samples, spread evenly (default: all)")
     parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -55,6 +65,18 @@ def table(per_task: dict[str, dict]) -> str:
         cells = [fmt.format(metrics[key]) if key in metrics else "-" for key, _, fmt in COLUMNS]
         lines.append(f"{task:<24}" + "".join(f"{c:>11}" for c in cells))
     return "\n".join(lines)
+
+
+def shuffle_images(samples: list, seed: int) -> list:
+    """The samples, each with the image of another one (a random derangement when there are two or more)."""
+    if len(samples) < 2:
+        return list(samples)
+    rng = np.random.default_rng(seed)
+    # A random permutation shifted by a random non-zero offset along its own cycle leaves no sample its image.
+    order = rng.permutation(len(samples))
+    donor = np.empty(len(samples), dtype=int)
+    donor[order] = np.roll(order, int(rng.integers(1, len(samples))))
+    return [dataclasses.replace(s, image=samples[j].image) for s, j in zip(samples, donor)]
 
 
 def _run(args) -> dict:
@@ -78,6 +100,8 @@ def _run(args) -> dict:
     samples = supervisor_samples(episodes, recipe)
     if args.samples is not None:
         samples = spread(samples, args.samples)
+    if args.images == "shuffled":
+        samples = shuffle_images(samples, args.seed)
     if not samples:
         raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
                           "(python -m racer_real.annotate) or raise the recipe's validation_fraction")
@@ -92,14 +116,14 @@ def _run(args) -> dict:
     per_task["all"] = reply_metrics(samples, replies, names)
     which = "held-out" if args.split == "validation" else "all"
     print(f"{args.checkpoint}: {len(samples)} {which} samples of {len(episodes)} episodes in {args.store}, "
-          f"help bias {args.help_bias:g}")
+          f"help bias {args.help_bias:g}" + (", images shuffled" if args.images == "shuffled" else ""))
     print(table(per_task))
     # Every reply beside what it should have said, so the misses can be read afterwards (--json).
     replies_out = [{"episode": s.episode_id, "step": s.step_index, "task": s.task, "target": s.target,
                     "reply": r.raw, "help_expected": s.ask_for_help, "help_asked": r.ask_for_help}
                    for s, r in zip(samples, replies)]
     return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
-            "split": args.split, "help_bias": args.help_bias,
+            "split": args.split, "help_bias": args.help_bias, "images": args.images,
             "episodes": len(episodes), "metrics": per_task, "replies": replies_out, "ok": True}
 
 

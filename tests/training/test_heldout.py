@@ -1,5 +1,6 @@
 """Held-out supervisor scores: the metric arithmetic on known replies, and the command on a trained checkpoint."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -42,6 +43,15 @@ def test_reply_metrics_count_agreement_help_and_false_alarms():
         reply_metrics(samples, replies[:-1])  # every sample needs its reply
 
 
+def test_shuffled_images_leave_no_sample_its_own():
+    samples = [dataclasses.replace(_sample("Move up."), image=np.full((4, 4, 3), i, np.uint8)) for i in range(7)]
+    shuffled = heldout.shuffle_images(samples, seed=3)
+    assert [s.image[0, 0, 0] for s in shuffled] != list(range(7))
+    assert all(s.image[0, 0, 0] != i for i, s in enumerate(shuffled))
+    assert sorted(int(s.image[0, 0, 0]) for s in shuffled) == list(range(7))  # every image used once
+    assert [s.next_instruction for s in shuffled] == [s.next_instruction for s in samples]  # only images move
+
+
 def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     out = tmp_path / "run"
     assert train_cmd.main([str(store), "--out", str(out), "--recipe", str(write_recipe(tmp_path, "pre")),
@@ -63,4 +73,10 @@ def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     whole = json.loads((tmp_path / "all.json").read_text())
     assert whole["episodes"] == card["data"]["train_episodes"] + card["data"]["validation_episodes"]
     assert whole["metrics"]["all"]["samples"] > overall["samples"] and whole["help_bias"] == 3
+    # Another sample's image beside each prompt: the same samples, scored and labelled as such.
+    assert heldout.main([str(out), str(store), "--threads", "1", "--no-progress", "--images", "shuffled",
+                         "--json", str(tmp_path / "shuffled.json")]) == 0
+    shuffled = json.loads((tmp_path / "shuffled.json").read_text())
+    assert shuffled["images"] == "shuffled" and result["images"] == "own"
+    assert [r["target"] for r in shuffled["replies"]] == [r["target"] for r in result["replies"]]
     assert heldout.main([str(out / "actor"), str(store), "--no-progress"]) != 0  # not a checkpoint folder

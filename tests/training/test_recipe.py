@@ -11,7 +11,7 @@ from training_support import TRAINING_DIR, write_recipe
 
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour", "rvt_baseline_hour",
-           "finetune_rvt_dagger_control", "supervisor_help_scratch", "supervisor_help_double",
+           "finetune_rvt_dagger_control", "supervisor_help_scratch", "supervisor_help_double", "supervisor_help_scenes",
            "supervisor_help_two_seeds")
 DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
