@@ -12,6 +12,8 @@
 #   python -m racer_real.train data/aug240scenes --out runs/sup_help_scenes \
 #       --recipe training/supervisor_help_scenes.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_help_scenes data/calib_mix --split all --images own|shuffled
+# Measured (docs/training.md): 67 min on the 2-core VM; it still does not use the image (shuffled, the
+# calibration store loses 0.3 points) and agrees 77.9% there against supervisor_help_double's 79.0%.
 name: supervisor_help_scenes
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
