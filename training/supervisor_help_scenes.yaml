@@ -1,8 +1,8 @@
 # supervisor_help_double with five times the scene layouts: its store (data/aug240help, 120 demo
 # scenes) plus 480 expert-only demos of new scenes at two other record seeds, 5 epochs instead of 7
-# so that the run takes about as many optimiser steps. Held out at shuffled images, supervisor_help_double
-# scores as well as with its own (docs/training.md, "Does the supervisor look?"): 108 training layouts
-# do not teach a from-scratch vision tower where things are; this is the test of whether more do.
+# so that the run takes about as many optimiser steps. supervisor_help_double scores as well with shuffled
+# images as with its own (docs/training.md, "Does the supervisor look?"); the hypothesis tested here: its
+# 108 training layouts are too few for a from-scratch vision tower to learn where things are.
 #   python -m racer_real.record_demo --sim --task all --demos 60 --perturbations 0 --seed 21 --out data/scenes_s21
 #   python -m racer_real.record_demo --sim --task all --demos 60 --perturbations 0 --seed 22 --out data/scenes_s22
 #   python -m racer_real.annotate data/scenes_s21 && python -m racer_real.annotate data/scenes_s22

@@ -15,8 +15,8 @@ keeps every reply beside its target.
 
     python -m racer_real.training.heldout runs/sup data/calib_help --split all --help-bias 2
 
-`--images shuffled` gives every sample the image of another sample of the same split (a fixed
-permutation): the scores a supervisor keeps without its own image are what it reads from the text
+`--images shuffled` gives every sample the image of another sample of the same split (a derangement
+drawn from --seed): the scores a supervisor keeps without its own image are what it reads from the text
 alone. If they do not drop, it is not looking.
 """
 

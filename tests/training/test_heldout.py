@@ -46,7 +46,6 @@ def test_reply_metrics_count_agreement_help_and_false_alarms():
 def test_shuffled_images_leave_no_sample_its_own():
     samples = [dataclasses.replace(_sample("Move up."), image=np.full((4, 4, 3), i, np.uint8)) for i in range(7)]
     shuffled = heldout.shuffle_images(samples, seed=3)
-    assert [s.image[0, 0, 0] for s in shuffled] != list(range(7))
     assert all(s.image[0, 0, 0] != i for i, s in enumerate(shuffled))
     assert sorted(int(s.image[0, 0, 0]) for s in shuffled) == list(range(7))  # every image used once
     assert [s.next_instruction for s in shuffled] == [s.next_instruction for s in samples]  # only images move
