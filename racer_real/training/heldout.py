@@ -67,16 +67,17 @@ def table(per_task: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def shuffle_images(samples: list, seed: int) -> list:
-    """The samples, each with the image of another one (a random derangement when there are two or more)."""
-    if len(samples) < 2:
-        return list(samples)
+def image_donors(count: int, seed: int) -> np.ndarray:
+    """For each of `count` samples, the index of the sample whose image it gets: a random derangement
+    (no sample keeps its own) when there are two or more."""
+    if count < 2:
+        return np.arange(count)
     rng = np.random.default_rng(seed)
     # A random permutation shifted by a random non-zero offset along its own cycle leaves no sample its image.
-    order = rng.permutation(len(samples))
-    donor = np.empty(len(samples), dtype=int)
-    donor[order] = np.roll(order, int(rng.integers(1, len(samples))))
-    return [dataclasses.replace(s, image=samples[j].image) for s, j in zip(samples, donor)]
+    order = rng.permutation(count)
+    donor = np.empty(count, dtype=int)
+    donor[order] = np.roll(order, int(rng.integers(1, count)))
+    return donor
 
 
 def _run(args) -> dict:
@@ -100,8 +101,10 @@ def _run(args) -> dict:
     samples = supervisor_samples(episodes, recipe)
     if args.samples is not None:
         samples = spread(samples, args.samples)
+    donors = np.arange(len(samples))  # whose image each sample is scored with
     if args.images == "shuffled":
-        samples = shuffle_images(samples, args.seed)
+        donors = image_donors(len(samples), args.seed)
+        samples = [dataclasses.replace(s, image=samples[j].image) for s, j in zip(samples, donors)]
     if not samples:
         raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
                           "(python -m racer_real.annotate) or raise the recipe's validation_fraction")
@@ -120,8 +123,9 @@ def _run(args) -> dict:
     print(table(per_task))
     # Every reply beside what it should have said, so the misses can be read afterwards (--json).
     replies_out = [{"episode": s.episode_id, "step": s.step_index, "task": s.task, "target": s.target,
-                    "reply": r.raw, "help_expected": s.ask_for_help, "help_asked": r.ask_for_help}
-                   for s, r in zip(samples, replies)]
+                    "reply": r.raw, "help_expected": s.ask_for_help, "help_asked": r.ask_for_help,
+                    "image_of": {"episode": samples[j].episode_id, "step": samples[j].step_index}}
+                   for s, r, j in zip(samples, replies, donors)]
     return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
             "split": args.split, "help_bias": args.help_bias, "images": args.images,
             "episodes": len(episodes), "metrics": per_task, "replies": replies_out, "ok": True}

@@ -1,6 +1,5 @@
 """Held-out supervisor scores: the metric arithmetic on known replies, and the command on a trained checkpoint."""
 
-import dataclasses
 import json
 
 import numpy as np
@@ -43,12 +42,12 @@ def test_reply_metrics_count_agreement_help_and_false_alarms():
         reply_metrics(samples, replies[:-1])  # every sample needs its reply
 
 
-def test_shuffled_images_leave_no_sample_its_own():
-    samples = [dataclasses.replace(_sample("Move up."), image=np.full((4, 4, 3), i, np.uint8)) for i in range(7)]
-    shuffled = heldout.shuffle_images(samples, seed=3)
-    assert all(s.image[0, 0, 0] != i for i, s in enumerate(shuffled))
-    assert sorted(int(s.image[0, 0, 0]) for s in shuffled) == list(range(7))  # every image used once
-    assert [s.next_instruction for s in shuffled] == [s.next_instruction for s in samples]  # only images move
+def test_image_donors_leave_no_sample_its_own():
+    for seed in range(5):
+        donors = heldout.image_donors(7, seed)
+        assert all(j != i for i, j in enumerate(donors))
+        assert sorted(donors) == list(range(7))  # every image used once
+    assert list(heldout.image_donors(1, 0)) == [0]
 
 
 def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
@@ -78,4 +77,6 @@ def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     shuffled = json.loads((tmp_path / "shuffled.json").read_text())
     assert shuffled["images"] == "shuffled" and result["images"] == "own"
     assert [r["target"] for r in shuffled["replies"]] == [r["target"] for r in result["replies"]]
+    assert all(r["image_of"] == {"episode": r["episode"], "step": r["step"]} for r in result["replies"])
+    assert all(r["image_of"] != {"episode": r["episode"], "step": r["step"]} for r in shuffled["replies"])
     assert heldout.main([str(out / "actor"), str(store), "--no-progress"]) != 0  # not a checkpoint folder
