@@ -92,12 +92,34 @@ class TrainSettings:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class VisionPretrainSettings:
+    """A first stage for a tower trained from scratch: it learns to read, from the mean of its patch
+    features, the next instruction's directions and gripper action, on the training samples' images.
+    Trained jointly from random weights, the tiny supervisor learned to ignore its image."""
+
+    epochs: int = 0  # 0: no pre-training; else the most epochs, the best on held-out families is kept
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 0.01
+    validation_fraction: float = 0.1  # episode families of the training samples kept out to pick the epoch
+    freeze: bool = False  # keep the pretrained tower fixed while the language model trains
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.epochs < 0 or self.batch_size <= 0 or self.lr <= 0 or self.weight_decay < 0:
+            raise ConfigError("vision_pretrain: epochs must be >= 0, batch_size and lr > 0, weight_decay >= 0")
+        if not 0 <= self.validation_fraction < 1:
+            raise ConfigError(f"vision_pretrain.validation_fraction must lie in [0, 1), got {self.validation_fraction}")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class SupervisorConfig:
     architecture: str = "tiny_llava"  # "tiny_llava" (built from configs) or "llava_next" (loaded from disk)
     pretrained_dir: str = ""  # local checkpoint directory; required for llava_next and for LoRA
     tiny: TinyLlavaConfig = TinyLlavaConfig()
     lora: LoraSettings = LoraSettings()
     train: TrainSettings = TrainSettings()
+    vision_pretrain: VisionPretrainSettings = VisionPretrainSettings()
     system_prompt: str = ""  # optional system message when the tokenizer's chat template takes one
     torch_dtype: str = "float32"  # "bfloat16" for the paper model on a GPU
 
@@ -111,6 +133,9 @@ class SupervisorConfig:
         if self.lora.enabled and not self.pretrained_dir:
             raise ConfigError("LoRA fine-tunes a pretrained model: set pretrained_dir, or disable lora to train "
                               "the tiny model from scratch")
+        if self.vision_pretrain.epochs and self.pretrained_dir:
+            raise ConfigError("vision_pretrain is for a tower trained from scratch; a pretrained_dir model brings "
+                              "its own: set vision_pretrain.epochs to 0")
         if self.torch_dtype not in ("float32", "bfloat16", "float16"):
             raise ConfigError(f"torch_dtype must be float32, bfloat16 or float16, got {self.torch_dtype!r}")
 

@@ -47,6 +47,7 @@ class SupervisorSample:
     ask_for_help: bool
     task: str = ""
     episode_id: str = ""
+    family: str = ""  # the demo an augmented episode was made from (its own id for a demo)
     step_index: int = 0
 
     @property
@@ -94,7 +95,8 @@ def samples_from_episode(episode: Episode, variant: str = "rich",
             image=image, goal=episode.goal, prev_instruction=prev_instruction,
             state_description=description, target=target, next_instruction=next_instruction,
             assessment=assessment, ask_for_help=ask_for_help, task=episode.task,
-            episode_id=episode.episode_id or "", step_index=i))
+            episode_id=episode.episode_id or "", family=episode.info.parent_id or episode.episode_id or "",
+            step_index=i))
     return samples
 
 

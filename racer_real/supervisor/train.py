@@ -10,6 +10,7 @@ where `Supervisor.from_pretrained(out_dir)` reads it.
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import math
 import os
@@ -30,11 +31,13 @@ from racer_real.supervisor.data import SupervisorSample, corpus
 from racer_real.supervisor.encoding import collate, encode_example
 from racer_real.supervisor.model import SupervisorModel, build_model, load_pretrained
 from racer_real.supervisor.tokenizer import train_tokenizer
+from racer_real.supervisor.vision_pretrain import freeze_vision_tower, pretrain_vision_tower
 
 logger = logging.getLogger(__name__)
 
 CONFIG_FILE = "supervisor.yaml"
 STATE_FILE = "trainer_state.pt"
+VISION_FILE = "vision_pretrain.json"
 _CHECKPOINT_PREFIX = "checkpoint-"
 
 
@@ -46,6 +49,7 @@ class TrainResult:
     losses: tuple[float, ...]  # per step of this run
     seconds: float
     trainable_parameters: int
+    vision_pretrain: dict  # the tower's pre-training summary (best epoch, held-out scores); {} without one
 
 
 def train_supervisor(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_dir: str | os.PathLike, *,
@@ -72,6 +76,7 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
 
     checkpoint = latest_checkpoint(out_dir) if resume else None
     supervisor = _model_for(config, samples, checkpoint)
+    vision = _vision_stage(config, samples, supervisor, out_dir, fresh=checkpoint is None, progress=progress)
     model, processor = supervisor.model, supervisor.processor
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=settings.lr, weight_decay=settings.weight_decay)
@@ -115,7 +120,7 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
     _save_final(out_dir, config, supervisor)
     trainable = sum(p.numel() for p in params)
     return TrainResult(out_dir=out_dir, steps=total_steps, resumed_from_step=start_step, losses=tuple(losses),
-                       seconds=time.perf_counter() - t0, trainable_parameters=trainable)
+                       seconds=time.perf_counter() - t0, trainable_parameters=trainable, vision_pretrain=vision)
 
 
 def _model_for(config: SupervisorConfig, samples: list[SupervisorSample], checkpoint: Path | None) -> SupervisorModel:
@@ -132,6 +137,24 @@ def _model_for(config: SupervisorConfig, samples: list[SupervisorSample], checkp
         base = load_pretrained(config.pretrained_dir, config.architecture, config.torch_dtype)
         return dataclasses.replace(base, model=PeftModel.from_pretrained(base.model, checkpoint, is_trainable=True))
     return load_pretrained(checkpoint, config.architecture, config.torch_dtype)
+
+
+def _vision_stage(config: SupervisorConfig, samples: list[SupervisorSample], supervisor: SupervisorModel,
+                  out_dir: Path, *, fresh: bool, progress: bool) -> dict:
+    """Pretrain a fresh model's vision tower when asked; a resumed one has it in its checkpoint."""
+    settings = config.vision_pretrain
+    if not settings.epochs:
+        return {}
+    summary_path = out_dir / VISION_FILE
+    if fresh:
+        result = pretrain_vision_tower(supervisor, samples, settings, progress=progress)
+        summary = {**result.summary(), "history": list(result.history)}
+        atomic_write_text(summary_path, json.dumps(summary, indent=1))
+    else:
+        if settings.freeze:
+            freeze_vision_tower(supervisor.model)
+        summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    return {k: v for k, v in summary.items() if k != "history"}
 
 
 def _batch_samples(samples: list[SupervisorSample], step: int, batch_size: int, seed: int) -> list[SupervisorSample]:

@@ -6,8 +6,8 @@ The store's validation split by the checkpoint's own recipe (the validation_frac
 trained with, so none of these episodes was trained on), every supervisor sample in it (or
 --samples N spread through them): instruction agreement and its parts (movement directions,
 gripper action, target object, parsed from both texts), assessment accuracy, ask-for-help recall
-on the catastrophic steps and false alarms on the others, per task and overall; `--json` also
-keeps every reply beside its target.
+on the catastrophic steps and false alarms on the others, per task and overall, and by step kind
+(first step, after a success, after a failure); `--json` also keeps every reply beside its target.
 
 `--help-bias B` scores the supervisor as served with `supervisor_help_bias: B` in backend.yaml
 (readier to ask for help). Choose B on a store of other scenes, never trained on, scored whole
@@ -59,8 +59,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def table(per_task: dict[str, dict]) -> str:
-    lines = [f"{'task':<24}" + "".join(f"{title:>11}" for _, title, _ in COLUMNS)]
+STEP_KINDS = ("first step", "after success", "after failure")
+
+
+def step_kind(sample) -> str:
+    """Which of STEP_KINDS a sample is: its prompt's first-step form, or the assessment its target gives."""
+    from racer_real.language.prompt import Assessment
+
+    if sample.prev_instruction is None:
+        return "first step"
+    return "after failure" if sample.assessment is Assessment.FAILURE else "after success"
+
+
+def table(per_task: dict[str, dict], first_column: str = "task") -> str:
+    lines = [f"{first_column:<24}" + "".join(f"{title:>11}" for _, title, _ in COLUMNS)]
     for task, metrics in per_task.items():
         cells = [fmt.format(metrics[key]) if key in metrics else "-" for key, _, fmt in COLUMNS]
         lines.append(f"{task:<24}" + "".join(f"{c:>11}" for c in cells))
@@ -117,10 +129,16 @@ def _run(args) -> dict:
         picked = [(s, r) for s, r in zip(samples, replies) if s.task == task]
         per_task[task] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
     per_task["all"] = reply_metrics(samples, replies, names)
+    per_kind = {}  # recoveries are where the image has to be read: the text alone says only that a step failed
+    for kind in STEP_KINDS:
+        picked = [(s, r) for s, r in zip(samples, replies) if step_kind(s) == kind]
+        if picked:
+            per_kind[kind] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
     which = "held-out" if args.split == "validation" else "all"
     print(f"{args.checkpoint}: {len(samples)} {which} samples of {len(episodes)} episodes in {args.store}, "
           f"help bias {args.help_bias:g}" + (", images shuffled" if args.images == "shuffled" else ""))
     print(table(per_task))
+    print(table(per_kind, "step kind"))
     # Every reply beside what it should have said, so the misses can be read afterwards (--json).
     replies_out = [{"episode": s.episode_id, "step": s.step_index, "task": s.task, "target": s.target,
                     "reply": r.raw, "help_expected": s.ask_for_help, "help_asked": r.ask_for_help,
@@ -128,7 +146,8 @@ def _run(args) -> dict:
                    for s, r, j in zip(samples, replies, donors)]
     return {"checkpoint": str(args.checkpoint), "store": str(args.store), "recipe": recipe.name,
             "split": args.split, "help_bias": args.help_bias, "images": args.images,
-            "episodes": len(episodes), "metrics": per_task, "replies": replies_out, "ok": True}
+            "episodes": len(episodes), "metrics": per_task, "metrics_by_step_kind": per_kind,
+            "replies": replies_out, "ok": True}
 
 
 def main(argv=None) -> int:

@@ -335,7 +335,7 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
     names = scene_object_names(split.validation)
     metrics = {"final_train_loss": sum(result.losses[-20:]) / len(result.losses[-20:]) if result.losses
                else float("nan"), "steps": result.steps, "resumed_from_step": result.resumed_from_step,
-               "trainable_parameters": result.trainable_parameters}
+               "trainable_parameters": result.trainable_parameters, **result.vision_pretrain}
     if val:
         metrics.update(validate_supervisor(Supervisor.from_pretrained(out.supervisor_dir), val, names))
     atomic_write_text(out.supervisor_dir / VALIDATION_FILE, json.dumps(metrics, indent=1, default=str))

@@ -131,7 +131,9 @@ class Recipe:
         """The fine-tuning config of a pretrained supervisor saved in `pretrained_dir`."""
         from racer_real.config import to_plain
 
-        data = deep_merge(to_plain(pretrained), self.supervisor_overrides)
+        # The pretrained tower is in the checkpoint: its pre-training stage does not run again.
+        data = deep_merge(to_plain(pretrained), {"vision_pretrain": {"epochs": 0}})
+        data = deep_merge(data, self.supervisor_overrides)
         data = deep_merge(data, {"pretrained_dir": pretrained_dir, "train": {"variant": self.instruction_field}})
         return load_dataclass(SupervisorConfig, data, where=f"recipe {self.name}: supervisor_overrides")
 

@@ -1,5 +1,6 @@
 """Held-out supervisor scores: the metric arithmetic on known replies, and the command on a trained checkpoint."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -42,6 +43,12 @@ def test_reply_metrics_count_agreement_help_and_false_alarms():
         reply_metrics(samples, replies[:-1])  # every sample needs its reply
 
 
+def test_step_kinds_follow_the_prompt_and_the_target():
+    first = dataclasses.replace(_sample("Move left."), prev_instruction=None)
+    assert [heldout.step_kind(s) for s in (first, _sample("Move left."), _sample("Move up.", Assessment.FAILURE))] == [
+        "first step", "after success", "after failure"]
+
+
 def test_image_donors_leave_no_sample_its_own():
     for seed in range(5):
         donors = heldout.image_donors(7, seed)
@@ -65,6 +72,10 @@ def test_heldout_scores_the_checkpoints_own_validation_split(store, tmp_path):
     assert {"target", "reply", "help_expected", "help_asked"} <= set(result["replies"][0])
     assert overall["samples"] == sum(m["samples"] for task, m in result["metrics"].items() if task != "all")
     assert 0 <= overall["instruction_agreement"] <= 1 and 0 <= overall["assessment_accuracy"] <= 1
+    by_kind = result["metrics_by_step_kind"]
+    assert set(by_kind) <= set(heldout.STEP_KINDS) and "first step" in by_kind
+    assert sum(m["samples"] for m in by_kind.values()) == overall["samples"]
+    assert by_kind["first step"]["samples"] == sum(r["step"] == 0 for r in result["replies"])
     # The whole store (as for a calibration store the supervisor never saw), readier to ask for help.
     assert heldout.main([str(out), str(store), "--threads", "1", "--no-progress", "--split", "all",
                          "--help-bias", "3", "--json", str(tmp_path / "all.json")]) == 0

@@ -12,7 +12,7 @@ from training_support import TRAINING_DIR, write_recipe
 SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_baseline_tiny", "racer_tiny_long",
            "racer_tiny_hour", "finetune_quickstart", "finetune_hour", "supervisor_only_hour", "rvt_baseline_hour",
            "finetune_rvt_dagger_control", "supervisor_help_scratch", "supervisor_help_double", "supervisor_help_scenes",
-           "supervisor_help_two_seeds")
+           "supervisor_help_two_seeds", "supervisor_help_vision")
 DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
@@ -28,10 +28,13 @@ def test_shipped_recipe_builds_its_configs(name):
     actor = recipe.actor()
     assert actor.train.steps >= 1
     if name in CONTINUE:
-        trained = load_recipe(TRAINING_DIR / "racer_tiny_hour.yaml").supervisor()
-        adapted = recipe.adapt_supervisor(trained, "/runs/sim/supervisor")
-        assert adapted.pretrained_dir == "/runs/sim/supervisor" and not adapted.lora.enabled
-        assert adapted.tiny == trained.tiny and adapted.train.lr < trained.train.lr
+        for trained_by in ("racer_tiny_hour", "supervisor_help_vision"):
+            trained = load_recipe(TRAINING_DIR / f"{trained_by}.yaml").supervisor()
+            adapted = recipe.adapt_supervisor(trained, "/runs/sim/supervisor")
+            assert adapted.pretrained_dir == "/runs/sim/supervisor" and not adapted.lora.enabled
+            assert adapted.tiny == trained.tiny and adapted.train.lr < trained.train.lr
+            # The pretrained tower comes with the checkpoint: no second pre-training stage.
+            assert adapted.vision_pretrain.epochs == 0
         return
     if name in ACTOR_ONLY:
         assert not recipe.has_supervisor and recipe.instruction_field == "rich"

@@ -1,0 +1,180 @@
+"""A first training stage for the supervisor's vision tower: name the next step from the image alone.
+
+Trained jointly from random weights, the tiny supervisor learned to answer from the text and ignore
+its image (shuffled images changed none of its replies, docs/training.md). Here the tower learns
+first, with a linear head on the mean of the patch features the language model will read, to
+predict the next instruction's directions (multi-label) and gripper action (open / close / none).
+The epoch kept is the one that reads held-out episode families best: on the training families
+alone the tower memorises scenes, which the validation families expose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from racer_real.cli import progress_bar
+from racer_real.errors import ConfigError
+from racer_real.language.heuristic import DIRECTION_NAMES
+from racer_real.language.semantics import read_instruction
+from racer_real.supervisor.config import VisionPretrainSettings
+from racer_real.supervisor.data import SupervisorSample
+from racer_real.supervisor.model import SupervisorModel
+
+logger = logging.getLogger(__name__)
+
+GRIPPER_CLASSES = ("open", "close", None)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class VisionPretrainResult:
+    best_epoch: int  # 1-based; the last epoch when there were no validation families
+    history: tuple[dict, ...]  # per epoch: train_loss and, with validation, val_loss, val_directions, val_gripper
+    train_images: int
+    validation_images: int
+    validation_families: int
+
+    def summary(self) -> dict:
+        best = self.history[self.best_epoch - 1]
+        return {"vision_best_epoch": self.best_epoch, "vision_train_images": self.train_images,
+                "vision_validation_images": self.validation_images,
+                "vision_validation_families": self.validation_families,
+                **{f"vision_{k}": v for k, v in best.items() if k.startswith("val_")}}
+
+
+def vision_tower(model: torch.nn.Module) -> torch.nn.Module:
+    """The CLIP tower inside a LlavaForConditionalGeneration."""
+    inner = getattr(model, "model", None)
+    tower = getattr(inner, "vision_tower", None)
+    if tower is None:
+        raise ConfigError(f"{type(model).__name__} has no model.vision_tower to pretrain")
+    return tower
+
+
+def freeze_vision_tower(model: torch.nn.Module) -> None:
+    for p in vision_tower(model).parameters():
+        p.requires_grad_(False)
+
+
+def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[SupervisorSample],
+                          settings: VisionPretrainSettings, progress: bool = True) -> VisionPretrainResult:
+    """Train `supervisor`'s tower in place; it ends holding the weights of the best epoch."""
+    if settings.epochs <= 0:
+        raise ConfigError("vision_pretrain.epochs is 0: nothing to pretrain")
+    images = [s for s in _unique(samples) if not s.ask_for_help]
+    if not images:
+        raise ConfigError("no samples with an instruction to pretrain the vision tower on")
+    train, val = _split_families(images, settings.validation_fraction, settings.seed)
+    config = supervisor.model.config
+    layer = config.vision_feature_layer
+    if not isinstance(layer, int):
+        raise ConfigError(f"vision pre-training reads one feature layer; the model selects {layer!r}")
+    drop_cls = config.vision_feature_select_strategy == "default"
+    tower = vision_tower(supervisor.model)
+    head = torch.nn.Linear(config.vision_config.hidden_size, len(DIRECTION_NAMES) + len(GRIPPER_CLASSES))
+    generator = torch.Generator().manual_seed(settings.seed)
+    torch.nn.init.normal_(head.weight, std=0.02, generator=generator)
+    torch.nn.init.zeros_(head.bias)
+    optimizer = torch.optim.AdamW([*tower.parameters(), *head.parameters()], lr=settings.lr,
+                                  weight_decay=settings.weight_decay)
+    image_processor = supervisor.processor.image_processor
+
+    def logits(batch: list[SupervisorSample]) -> torch.Tensor:
+        # The processor's own resize and normalisation: the tower learns on what it will be shown.
+        pixels = image_processor(images=[s.image for s in batch], return_tensors="pt")["pixel_values"]
+        hidden = tower(pixels, output_hidden_states=True).hidden_states[layer]
+        return head((hidden[:, 1:] if drop_cls else hidden).mean(dim=1))
+
+    history: list[dict] = []
+    best_epoch, best_score, best_state = 0, -1.0, None
+    was_training = tower.training
+    bar = progress_bar(total=settings.epochs, desc="vision tower", unit="epoch", disable=not progress)
+    for epoch in range(1, settings.epochs + 1):
+        tower.train()
+        order = np.random.default_rng([settings.seed, epoch]).permutation(len(train))
+        total = 0.0
+        for start in range(0, len(train), settings.batch_size):
+            batch = [train[i] for i in order[start:start + settings.batch_size]]
+            loss = _loss(logits(batch), batch)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            total += float(loss.detach()) * len(batch)
+        record = {"epoch": epoch, "train_loss": total / len(train)}
+        if val:
+            tower.eval()
+            with torch.no_grad():
+                record.update(_evaluate(logits, val, settings.batch_size))
+        history.append(record)
+        score = record.get("val_directions", float(epoch))  # without validation: the last epoch
+        if score > best_score:
+            best_epoch, best_score = epoch, score
+            best_state = {k: v.detach().clone() for k, v in tower.state_dict().items()}
+        logger.info("vision tower epoch %d: %s", epoch,
+                    ", ".join(f"{k} {v:.4f}" for k, v in record.items() if k != "epoch"))
+        bar.update(1)
+    bar.close()
+    tower.load_state_dict(best_state)
+    tower.train(was_training)
+    if settings.freeze:
+        freeze_vision_tower(supervisor.model)
+    return VisionPretrainResult(best_epoch=best_epoch, history=tuple(history), train_images=len(train),
+                                validation_images=len(val), validation_families=len({_family(s) for s in val}))
+
+
+def _labels(batch: Sequence[SupervisorSample]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads them."""
+    read = [read_instruction(s.next_instruction) for s in batch]
+    directions = torch.tensor([[d in r.directions for d in DIRECTION_NAMES] for r in read], dtype=torch.float32)
+    return directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read])
+
+
+def _loss(logits: torch.Tensor, batch: Sequence[SupervisorSample]) -> torch.Tensor:
+    directions, gripper = _labels(batch)
+    n = len(DIRECTION_NAMES)
+    return (torch.nn.functional.binary_cross_entropy_with_logits(logits[:, :n], directions)
+            + torch.nn.functional.cross_entropy(logits[:, n:], gripper))
+
+
+def _evaluate(logits, val: list[SupervisorSample], batch_size: int) -> dict:
+    """Held-out loss, exact direction-set accuracy and gripper accuracy."""
+    n, loss, directions_right, gripper_right = len(DIRECTION_NAMES), 0.0, 0, 0
+    for start in range(0, len(val), batch_size):
+        batch = val[start:start + batch_size]
+        out = logits(batch)
+        want_directions, want_gripper = _labels(batch)
+        loss += float(_loss(out, batch)) * len(batch)
+        directions_right += int(((out[:, :n] > 0).float() == want_directions).all(dim=1).sum())
+        gripper_right += int((out[:, n:].argmax(dim=1) == want_gripper).sum())
+    return {"val_loss": loss / len(val), "val_directions": directions_right / len(val),
+            "val_gripper": gripper_right / len(val)}
+
+
+def _unique(samples: Sequence[SupervisorSample]) -> list[SupervisorSample]:
+    """Each step once: the recipe repeats catastrophic samples to weight them in the main stage."""
+    seen, out = set(), []
+    for s in samples:
+        key = id(s) if not s.episode_id else (s.episode_id, s.step_index)
+        if key not in seen:
+            seen.add(key)
+            out.append(s)
+    return out
+
+
+def _split_families(samples: list[SupervisorSample], fraction: float,
+                    seed: int) -> tuple[list[SupervisorSample], list[SupervisorSample]]:
+    """Whole episode families out for validation: siblings share a scene, so one in each half would leak."""
+    families = sorted({_family(s) for s in samples})
+    if fraction == 0 or len(families) < 2:
+        return list(samples), []
+    n_val = min(max(1, round(fraction * len(families))), len(families) - 1)
+    held = {families[i] for i in np.random.default_rng(seed).permutation(len(families))[:n_val]}
+    return [s for s in samples if _family(s) not in held], [s for s in samples if _family(s) in held]
+
+
+def _family(sample: SupervisorSample) -> str:
+    return sample.family or sample.episode_id

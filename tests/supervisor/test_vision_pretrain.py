@@ -1,0 +1,88 @@
+"""The vision tower's pre-training stage: held-out families pick the epoch, freezing holds through resume."""
+
+import dataclasses
+import json
+
+import pytest
+import torch
+
+from racer_real.errors import ConfigError
+from racer_real.supervisor import SupervisorConfig, train_supervisor
+from racer_real.supervisor.config import TinyLlavaConfig, TrainSettings, VisionPretrainSettings
+from racer_real.supervisor.data import corpus, samples_from_episodes
+from racer_real.supervisor.model import build_tiny_llava, load_pretrained
+from racer_real.supervisor.tokenizer import train_tokenizer
+from racer_real.supervisor.train import VISION_FILE
+from racer_real.supervisor.vision_pretrain import _split_families, pretrain_vision_tower, vision_tower
+
+SMALL = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
+                        text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
+
+
+@pytest.fixture(scope="module")
+def samples(episodes):
+    # Three families of two siblings each, as augmentation makes them.
+    found = list(samples_from_episodes(episodes, "rich", image_size=(64, 64)))
+    return [dataclasses.replace(s, family=f"demo_{int(s.episode_id[-1]) // 2}") for s in found]
+
+
+def _tower_state(model) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in vision_tower(model).state_dict().items()}
+
+
+def test_families_stay_whole(samples):
+    train, val = _split_families(samples, 0.34, seed=0)
+    assert train and val and len(train) + len(val) == len(samples)
+    assert not {s.family for s in train} & {s.family for s in val}
+    train, val = _split_families(samples, 0.0, seed=0)
+    assert not val
+
+
+def test_pretraining_learns_and_keeps_the_best_epoch(samples):
+    torch.manual_seed(0)
+    built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
+    before = _tower_state(built.model)
+    result = pretrain_vision_tower(built, samples, VisionPretrainSettings(epochs=6, batch_size=4, lr=3e-3,
+                                                                         validation_fraction=0.34), progress=False)
+    history = result.history
+    assert len(history) == 6 and result.validation_images > 0 and result.validation_families == 1
+    assert result.train_images + result.validation_images == sum(not s.ask_for_help for s in samples)
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    scores = [h["val_directions"] for h in history]
+    assert result.best_epoch == 1 + scores.index(max(scores))  # the first of the best
+    assert result.summary()["vision_val_directions"] == max(scores)
+    after = _tower_state(built.model)
+    assert any(not torch.equal(before[k], after[k]) for k in before)
+    assert all(p.requires_grad for p in vision_tower(built.model).parameters())  # not frozen unless asked
+
+
+def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
+    config = SupervisorConfig(tiny=SMALL, train=TrainSettings(batch_size=4, max_steps=6, lr=3e-3, warmup_steps=2,
+                                                              checkpoint_every=3, max_new_tokens=12),
+                              vision_pretrain=VisionPretrainSettings(epochs=2, batch_size=4, freeze=True,
+                                                                     validation_fraction=0.34))
+    result = train_supervisor(config, samples, tmp_path, progress=False)
+    summary = json.loads((tmp_path / VISION_FILE).read_text())
+    assert len(summary["history"]) == 2 and result.vision_pretrain["vision_best_epoch"] == summary["vision_best_epoch"]
+    first = load_pretrained(tmp_path / "checkpoint-000003", "tiny_llava")
+    last = load_pretrained(tmp_path, "tiny_llava")
+    tower_first, tower_last = _tower_state(first.model), _tower_state(last.model)
+    assert all(torch.equal(tower_first[k], tower_last[k]) for k in tower_first)  # the language model trained alone
+    projector = "multi_modal_projector.linear_1.weight"
+    assert not torch.equal(first.model.model.state_dict()[projector], last.model.model.state_dict()[projector])
+    tower_size = sum(p.numel() for p in vision_tower(last.model).parameters())
+    assert result.trainable_parameters == sum(p.numel() for p in last.model.parameters()) - tower_size
+
+    longer = dataclasses.replace(config, train=dataclasses.replace(config.train, max_steps=8))
+    resumed = train_supervisor(longer, samples, tmp_path, progress=False)
+    assert resumed.resumed_from_step == 6 and resumed.trainable_parameters == result.trainable_parameters
+    assert resumed.vision_pretrain == result.vision_pretrain  # read back, not run again
+    again = _tower_state(load_pretrained(tmp_path, "tiny_llava").model)
+    assert all(torch.equal(tower_last[k], again[k]) for k in again)
+
+
+def test_pretrained_models_bring_their_own_tower():
+    with pytest.raises(ConfigError, match="vision_pretrain"):
+        SupervisorConfig(pretrained_dir="somewhere", vision_pretrain=VisionPretrainSettings(epochs=3))
+    with pytest.raises(ConfigError, match="validation_fraction"):
+        VisionPretrainSettings(epochs=3, validation_fraction=1.0)
