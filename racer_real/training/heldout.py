@@ -74,7 +74,9 @@ def step_kind(sample) -> str:
 def table(per_task: dict[str, dict], first_column: str = "task") -> str:
     lines = [f"{first_column:<24}" + "".join(f"{title:>11}" for _, title, _ in COLUMNS)]
     for task, metrics in per_task.items():
-        cells = [fmt.format(metrics[key]) if key in metrics else "-" for key, _, fmt in COLUMNS]
+        # First steps have no assessment to judge: their accuracy is nan, shown as no value.
+        cells = [fmt.format(metrics[key]) if key in metrics and metrics[key] == metrics[key] else "-"
+                 for key, _, fmt in COLUMNS]
         lines.append(f"{task:<24}" + "".join(f"{c:>11}" for c in cells))
     return "\n".join(lines)
 

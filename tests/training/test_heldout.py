@@ -47,6 +47,9 @@ def test_step_kinds_follow_the_prompt_and_the_target():
     first = dataclasses.replace(_sample("Move left."), prev_instruction=None)
     assert [heldout.step_kind(s) for s in (first, _sample("Move left."), _sample("Move up.", Assessment.FAILURE))] == [
         "first step", "after success", "after failure"]
+    # A first step has no assessment to judge: no value, not "nan%".
+    row = heldout.table({"first step": {"samples": 3, "assessment_accuracy": float("nan")}}).splitlines()[1]
+    assert row.split()[2:] == ["3"] + ["-"] * 8
 
 
 def test_image_donors_leave_no_sample_its_own():
