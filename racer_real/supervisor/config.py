@@ -102,7 +102,7 @@ class VisionPretrainSettings:
     lr: float = 1e-3
     weight_decay: float = 0.01
     validation_fraction: float = 0.1  # episode families of the training samples kept out to pick the epoch
-    freeze: bool = False  # keep the pretrained tower fixed while the language model trains
+    freeze: bool = False  # keep the tower fixed while the language model trains (fine-tunes included)
     seed: int = 0
 
     def __post_init__(self):

@@ -141,19 +141,19 @@ def _model_for(config: SupervisorConfig, samples: list[SupervisorSample], checkp
 
 def _vision_stage(config: SupervisorConfig, samples: list[SupervisorSample], supervisor: SupervisorModel,
                   out_dir: Path, *, fresh: bool, progress: bool) -> dict:
-    """Pretrain a fresh model's vision tower when asked; a resumed one has it in its checkpoint."""
+    """Pretrain a fresh model's vision tower when asked (a resumed one has it in its checkpoint), and
+    freeze the tower when asked, in every run: a fine-tune of a frozen-tower model keeps it fixed too."""
     settings = config.vision_pretrain
-    if not settings.epochs:
-        return {}
+    summary = {}
     summary_path = out_dir / VISION_FILE
-    if fresh:
+    if settings.epochs and fresh:
         result = pretrain_vision_tower(supervisor, samples, settings, progress=progress)
         summary = {**result.summary(), "history": list(result.history)}
         atomic_write_text(summary_path, json.dumps(summary, indent=1))
-    else:
-        if settings.freeze:
-            freeze_vision_tower(supervisor.model)
-        summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    elif settings.epochs and summary_path.is_file():
+        summary = json.loads(summary_path.read_text())
+    if settings.freeze and not config.lora.enabled:  # LoRA trains the language model's adapters only
+        freeze_vision_tower(supervisor.model)
     return {k: v for k, v in summary.items() if k != "history"}
 
 

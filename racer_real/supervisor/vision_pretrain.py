@@ -120,8 +120,6 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
     bar.close()
     tower.load_state_dict(best_state)
     tower.train(was_training)
-    if settings.freeze:
-        freeze_vision_tower(supervisor.model)
     return VisionPretrainResult(best_epoch=best_epoch, history=tuple(history), train_images=len(train),
                                 validation_images=len(val), validation_families=len({_family(s) for s in val}))
 

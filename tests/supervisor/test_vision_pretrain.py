@@ -53,7 +53,7 @@ def test_pretraining_learns_and_keeps_the_best_epoch(samples):
     assert result.summary()["vision_val_directions"] == max(scores)
     after = _tower_state(built.model)
     assert any(not torch.equal(before[k], after[k]) for k in before)
-    assert all(p.requires_grad for p in vision_tower(built.model).parameters())  # not frozen unless asked
+    assert all(p.requires_grad for p in vision_tower(built.model).parameters())  # freezing is the trainer's
 
 
 def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
@@ -79,6 +79,14 @@ def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
     assert resumed.vision_pretrain == result.vision_pretrain  # read back, not run again
     again = _tower_state(load_pretrained(tmp_path, "tiny_llava").model)
     assert all(torch.equal(tower_last[k], again[k]) for k in again)
+
+    # A full fine-tune of the saved model: no second stage, and the tower stays fixed.
+    finetune = dataclasses.replace(longer, pretrained_dir=str(tmp_path), vision_pretrain=VisionPretrainSettings(
+        freeze=True), train=dataclasses.replace(config.train, max_steps=2))
+    tuned = train_supervisor(finetune, samples, tmp_path / "finetuned", progress=False)
+    assert tuned.vision_pretrain == {} and not (tmp_path / "finetuned" / VISION_FILE).exists()
+    tuned_tower = _tower_state(load_pretrained(tmp_path / "finetuned", "tiny_llava").model)
+    assert all(torch.equal(tower_last[k], tuned_tower[k]) for k in tuned_tower)
 
 
 def test_pretrained_models_bring_their_own_tower():
