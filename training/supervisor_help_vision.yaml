@@ -7,6 +7,10 @@
 #       --recipe training/supervisor_help_vision.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_vision data/aug360help \
 #       --recipe training/supervisor_help_two_seeds.yaml
+# Measured (docs/training.md): 68.7 min on the 2-core VM; the stage kept epoch 9 (57.5% of held-out families'
+# directions from the image alone); held out (1239) 79.1% agreement, 93.2% assessment, help on 18 of 31 at
+# bias 0 (25 of 31 at the calibration-chosen 4), against sup_help_double's 84.5% / 94.7% / 25 of 31: it reads
+# the image (57.3% with shuffled images) but the tower is a worse reader than the text. Off in every other recipe.
 name: supervisor_help_vision
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
