@@ -65,7 +65,8 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
     """Train `supervisor`'s tower in place; it ends holding the weights of the best epoch."""
     if settings.epochs <= 0:
         raise ConfigError("vision_pretrain.epochs is 0: nothing to pretrain")
-    images = [s for s in _unique(samples) if not s.ask_for_help]
+    # Catastrophic steps name no instruction; they are also the only ones a recipe repeats.
+    images = [s for s in samples if not s.ask_for_help]
     if not images:
         raise ConfigError("no samples with an instruction to pretrain the vision tower on")
     train, val = _split_families(images, settings.validation_fraction, settings.seed)
@@ -83,12 +84,14 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
                                   weight_decay=settings.weight_decay)
     image_processor = supervisor.processor.image_processor
 
-    def logits(batch: list[SupervisorSample]) -> torch.Tensor:
+    def logits(batch: Sequence[SupervisorSample]) -> torch.Tensor:
         # The processor's own resize and normalisation: the tower learns on what it will be shown.
         pixels = image_processor(images=[s.image for s in batch], return_tensors="pt")["pixel_values"]
         hidden = tower(pixels, output_hidden_states=True).hidden_states[layer]
         return head((hidden[:, 1:] if drop_cls else hidden).mean(dim=1))
 
+    train_labels = _labels(train)  # read once: the regexes would otherwise run every epoch
+    val_labels = _labels(val) if val else None
     history: list[dict] = []
     best_epoch, best_score, best_state = 0, -1.0, None
     was_training = tower.training
@@ -98,17 +101,17 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         order = np.random.default_rng([settings.seed, epoch]).permutation(len(train))
         total = 0.0
         for start in range(0, len(train), settings.batch_size):
-            batch = [train[i] for i in order[start:start + settings.batch_size]]
-            loss = _loss(logits(batch), batch)
+            picked = order[start:start + settings.batch_size]
+            loss = _loss(logits([train[i] for i in picked]), *(t[picked] for t in train_labels))
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
-            total += float(loss.detach()) * len(batch)
+            total += float(loss.detach()) * len(picked)
         record = {"epoch": epoch, "train_loss": total / len(train)}
         if val:
             tower.eval()
             with torch.no_grad():
-                record.update(_evaluate(logits, val, settings.batch_size))
+                record.update(_evaluate(logits, val, val_labels, settings.batch_size))
         history.append(record)
         score = record.get("val_directions", float(epoch))  # without validation: the last epoch
         if score > best_score:
@@ -124,43 +127,30 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
                                 validation_images=len(val), validation_families=len({_family(s) for s in val}))
 
 
-def _labels(batch: Sequence[SupervisorSample]) -> tuple[torch.Tensor, torch.Tensor]:
+def _labels(samples: Sequence[SupervisorSample]) -> tuple[torch.Tensor, torch.Tensor]:
     """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads them."""
-    read = [read_instruction(s.next_instruction) for s in batch]
+    read = [read_instruction(s.next_instruction) for s in samples]
     directions = torch.tensor([[d in r.directions for d in DIRECTION_NAMES] for r in read], dtype=torch.float32)
     return directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read])
 
 
-def _loss(logits: torch.Tensor, batch: Sequence[SupervisorSample]) -> torch.Tensor:
-    directions, gripper = _labels(batch)
+def _loss(logits: torch.Tensor, directions: torch.Tensor, gripper: torch.Tensor) -> torch.Tensor:
     n = len(DIRECTION_NAMES)
     return (torch.nn.functional.binary_cross_entropy_with_logits(logits[:, :n], directions)
             + torch.nn.functional.cross_entropy(logits[:, n:], gripper))
 
 
-def _evaluate(logits, val: list[SupervisorSample], batch_size: int) -> dict:
+def _evaluate(logits, val: list[SupervisorSample], labels: tuple[torch.Tensor, torch.Tensor], batch_size: int) -> dict:
     """Held-out loss, exact direction-set accuracy and gripper accuracy."""
     n, loss, directions_right, gripper_right = len(DIRECTION_NAMES), 0.0, 0, 0
     for start in range(0, len(val), batch_size):
-        batch = val[start:start + batch_size]
-        out = logits(batch)
-        want_directions, want_gripper = _labels(batch)
-        loss += float(_loss(out, batch)) * len(batch)
+        out = logits(val[start:start + batch_size])
+        want_directions, want_gripper = (t[start:start + batch_size] for t in labels)
+        loss += float(_loss(out, want_directions, want_gripper)) * len(out)
         directions_right += int(((out[:, :n] > 0).float() == want_directions).all(dim=1).sum())
         gripper_right += int((out[:, n:].argmax(dim=1) == want_gripper).sum())
     return {"val_loss": loss / len(val), "val_directions": directions_right / len(val),
             "val_gripper": gripper_right / len(val)}
-
-
-def _unique(samples: Sequence[SupervisorSample]) -> list[SupervisorSample]:
-    """Each step once: the recipe repeats catastrophic samples to weight them in the main stage."""
-    seen, out = set(), []
-    for s in samples:
-        key = id(s) if not s.episode_id else (s.episode_id, s.step_index)
-        if key not in seen:
-            seen.add(key)
-            out.append(s)
-    return out
 
 
 def _split_families(samples: list[SupervisorSample], fraction: float,

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from racer_real.cli import add_common_args, progress_bar, run_command
+from racer_real.language.prompt import Assessment
 
 COLUMNS = (("samples", "samples", "{:d}"), ("instruction_agreement", "agree", "{:.1%}"),
            ("directions_agreement", "dirs", "{:.1%}"), ("gripper_agreement", "grip", "{:.1%}"),
@@ -64,8 +65,6 @@ STEP_KINDS = ("first step", "after success", "after failure")
 
 def step_kind(sample) -> str:
     """Which of STEP_KINDS a sample is: its prompt's first-step form, or the assessment its target gives."""
-    from racer_real.language.prompt import Assessment
-
     if sample.prev_instruction is None:
         return "first step"
     return "after failure" if sample.assessment is Assessment.FAILURE else "after success"
@@ -92,6 +91,18 @@ def image_donors(count: int, seed: int) -> np.ndarray:
     donor = np.empty(count, dtype=int)
     donor[order] = np.roll(order, int(rng.integers(1, count)))
     return donor
+
+
+def _scores_by(key, groups, samples, replies, names) -> dict[str, dict]:
+    """reply_metrics of each group (in the order given) that has samples, a group being key(sample)."""
+    from racer_real.training.validate import reply_metrics
+
+    scores = {}
+    for group in groups:
+        picked = [(s, r) for s, r in zip(samples, replies) if key(s) == group]
+        if picked:
+            scores[group] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
+    return scores
 
 
 def _run(args) -> dict:
@@ -126,16 +137,10 @@ def _run(args) -> dict:
     supervisor = Supervisor.from_pretrained(checkpoint.supervisor_dir, help_bias=args.help_bias)
     replies = supervisor_replies(supervisor, samples, progress=lambda items: progress_bar(
         items, desc="held-out", unit="sample", disable=args.no_progress))
-    per_task = {}
-    for task in sorted({s.task for s in samples}):
-        picked = [(s, r) for s, r in zip(samples, replies) if s.task == task]
-        per_task[task] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
+    per_task = _scores_by(lambda s: s.task, sorted({s.task for s in samples}), samples, replies, names)
     per_task["all"] = reply_metrics(samples, replies, names)
-    per_kind = {}  # recoveries are where the image has to be read: the text alone says only that a step failed
-    for kind in STEP_KINDS:
-        picked = [(s, r) for s, r in zip(samples, replies) if step_kind(s) == kind]
-        if picked:
-            per_kind[kind] = reply_metrics([s for s, _ in picked], [r for _, r in picked], names)
+    # Recoveries are where the image has to be read: the text alone says only that a step failed.
+    per_kind = _scores_by(step_kind, STEP_KINDS, samples, replies, names)
     which = "held-out" if args.split == "validation" else "all"
     print(f"{args.checkpoint}: {len(samples)} {which} samples of {len(episodes)} episodes in {args.store}, "
           f"help bias {args.help_bias:g}" + (", images shuffled" if args.images == "shuffled" else ""))
