@@ -76,6 +76,9 @@ class TrainSettings:
     keep_checkpoints: int = 2
     seed: int = 0
     max_new_tokens: int = 96  # generation budget for the reply
+    # Modality dropout: the share of training samples shown another sample's image of the same task,
+    # so that the language model learns how far its image can be trusted against its text.
+    image_mismatch_fraction: float = 0.0
     # torch intra-op threads while training; 0 keeps torch's default. On a CPU shared with other
     # jobs, 1 thread ran a tiny-model step 15x faster than 2 here (OpenMP threads spin-wait).
     torch_threads: int = 0
@@ -89,6 +92,8 @@ class TrainSettings:
             raise ConfigError(f"torch_threads must be >= 0 (0 = torch's default), got {self.torch_threads}")
         if self.max_steps < 0 or self.checkpoint_every <= 0 or self.keep_checkpoints <= 0:
             raise ConfigError("max_steps must be >= 0, checkpoint_every and keep_checkpoints > 0")
+        if not 0 <= self.image_mismatch_fraction < 1:
+            raise ConfigError(f"image_mismatch_fraction must lie in [0, 1), got {self.image_mismatch_fraction}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

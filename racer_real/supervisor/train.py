@@ -96,9 +96,12 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
     t0 = time.perf_counter()
     bar = progress_bar(total=total_steps, initial=start_step, desc="supervisor", unit="step", disable=not progress)
     pad_id = processor.tokenizer.pad_token_id
+    same_task = _by_task(samples)
     for step in range(start_step, total_steps):
-        batch = collate([encode_example(processor, s.image, s.prompt, s.target, config.system_prompt)
-                         for s in _batch_samples(samples, step, settings.batch_size, settings.seed)], pad_id)
+        chosen = _batch_samples(samples, step, settings.batch_size, settings.seed)
+        images = shown_images(chosen, same_task, step, settings.seed, settings.image_mismatch_fraction)
+        batch = collate([encode_example(processor, image, s.prompt, s.target, config.system_prompt)
+                         for s, image in zip(chosen, images)], pad_id)
         loss = model(**batch).loss
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -163,6 +166,33 @@ def _batch_samples(samples: list[SupervisorSample], step: int, batch_size: int, 
     epoch, index = divmod(step, per_epoch)
     order = np.random.default_rng([seed, epoch]).permutation(len(samples))
     return [samples[i] for i in order[index * batch_size:(index + 1) * batch_size]]
+
+
+def _by_task(samples: list[SupervisorSample]) -> dict[str, list[SupervisorSample]]:
+    grouped: dict[str, list[SupervisorSample]] = {}
+    for s in samples:
+        grouped.setdefault(s.task, []).append(s)
+    return grouped
+
+
+def shown_images(batch: list[SupervisorSample], same_task: dict[str, list[SupervisorSample]], step: int,
+                 seed: int, mismatch_fraction: float) -> list[np.ndarray]:
+    """The image each sample of a batch is trained on: its own, or (modality dropout) with probability
+    `mismatch_fraction` another sample's of the same task, so the swap cannot be told by the scene's
+    kind. A fixed function of (seed, step), so a resumed run sees the same images."""
+    if not mismatch_fraction:
+        return [s.image for s in batch]
+    rng = np.random.default_rng([seed, step, 1])
+    images = []
+    for s in batch:
+        donors = same_task[s.task]
+        swap, pick = rng.random() < mismatch_fraction, int(rng.integers(len(donors)))
+        if swap and len(donors) > 1:
+            donor = donors[pick] if donors[pick] is not s else donors[(pick + 1) % len(donors)]
+            images.append(donor.image)
+        else:
+            images.append(s.image)
+    return images
 
 
 def _warmup_linear(warmup: int, total: int):
