@@ -6,6 +6,9 @@
 #   python -m racer_real.train data/aug240help --out runs/sup_mismatch \
 #       --recipe training/supervisor_help_mismatch.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/sup_mismatch data/aug240help
+# Measured (docs/training.md): 76.2 min on the 2-core VM; it stopped looking (the same scores with shuffled
+# images) and scored below supervisor_help_double on the held-out 910: 81.4% agreement, 94.0% assessment, help
+# on 11 of 16 at the calibration-chosen bias 4 (84.5% / 94.4% / 13 of 16). Off in every other recipe.
 name: supervisor_help_mismatch
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
