@@ -169,10 +169,12 @@ def _batch_samples(samples: list[SupervisorSample], step: int, batch_size: int, 
 
 
 def _by_task(samples: list[SupervisorSample]) -> dict[str, list[SupervisorSample]]:
-    grouped: dict[str, list[SupervisorSample]] = {}
+    """The distinct samples of each task: repeated help samples are the same object, and counting them
+    would make wrecked scenes the donors several times their share (and a swap find its own image)."""
+    grouped: dict[str, dict[int, SupervisorSample]] = {}
     for s in samples:
-        grouped.setdefault(s.task, []).append(s)
-    return grouped
+        grouped.setdefault(s.task, {})[id(s)] = s
+    return {task: list(found.values()) for task, found in grouped.items()}
 
 
 def shown_images(batch: list[SupervisorSample], same_task: dict[str, list[SupervisorSample]], step: int,

@@ -46,6 +46,14 @@ def test_swaps_stay_in_the_task_come_at_the_asked_rate_and_replay(samples):
     assert any(a is not b for a, b in zip(other_seed, shown_images(samples, same_task, 0, 0, 0.4)))
 
 
+def test_repeated_samples_are_one_donor_and_never_their_own(samples):
+    repeated = samples + [samples[0]] * 20  # as repeat_help makes them: references
+    same_task = _by_task(repeated)
+    assert sum(len(v) for v in same_task.values()) == len(samples)
+    kept = sum(shown_images([samples[0]], same_task, step, 0, 0.95)[0] is samples[0].image for step in range(100))
+    assert kept <= 12  # 5 expected; counting the 21 references as donors kept it most of the time
+
+
 def test_a_task_of_one_sample_keeps_its_image(samples):
     lonely = [dataclasses.replace(samples[0], task="alone")]
     assert shown_images(lonely, _by_task(lonely), 0, 0, 0.9)[0] is lonely[0].image
