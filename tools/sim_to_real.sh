@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# The sim-to-real experiment of docs/training.md ("The sim-to-real experiment"), from nothing to the
+# table: the 800 expert demos and their 520 goal variations, the two-stage sim actor and its DAgger
+# round, 15 real-domain demos per task, the fine-tunes from sim and from scratch, and the closed-loop
+# evaluation of sim only / scratch / from sim in the real domain (oracle instructions, 20 per task).
+#
+#   bash tools/sim_to_real.sh [WORK_DIR]     # default: the current folder; writes WORK/data, WORK/runs, WORK/out
+#
+# About 4 hours on a 2-core VM. One stage at a time: the recipes train on both cores (torch_threads: 2,
+# whose OpenMP threads spin-wait beside another busy process), the recorders run one per core.
+# Interrupted, run it again: every command below resumes (record_demo tops a store up, augment and
+# evaluate skip what they did, train continues from its last checkpoint) and finished stages are
+# skipped by their marker in WORK/.sim_to_real/. Logs: WORK/logs/sim_to_real/.
+set -euo pipefail
+main="$(cd "$(dirname "$0")/.." && pwd)"
+work="$(cd "${1:-.}" && pwd)"
+cd "$work"
+mkdir -p data runs out logs/sim_to_real .sim_to_real
+export PYTHONUNBUFFERED=1
+log=logs/sim_to_real
+py="python -m racer_real"
+
+# stage NAME COMMAND...: run COMMAND unless NAME finished before; its output goes to logs/NAME.log.
+# COMMAND runs in its own `bash -e` (a function called inside `||` would ignore -e and go on).
+stage() {
+  local name=$1; shift
+  if [[ -e .sim_to_real/$name ]]; then echo "$(date +%T) $name: done before"; return 0; fi
+  echo "$(date +%T) $name ..."
+  local t0=$SECONDS
+  bash -euo pipefail -c '"$@"' _ "$@" >>"$log/$name.log" 2>&1 \
+    || { echo "$(date +%T) $name FAILED: see $log/$name.log" >&2; return 1; }
+  echo "$(( (SECONDS - t0) / 60 )) min" >".sim_to_real/$name"
+  echo "$(date +%T) $name: $(( (SECONDS - t0) / 60 )) min"
+}
+
+# Two stage lists side by side, one per core; waits for both, fails if either failed.
+side_by_side() {
+  local a b rc=0
+  bash -euo pipefail -c "$1" & a=$!
+  bash -euo pipefail -c "$2" & b=$!
+  wait $a || rc=1
+  wait $b || rc=1
+  return $rc
+}
+
+# Serve a two-stage actor as measured: TTA 16 on stage one, the least turn, stage two's pose with TTA 8.
+serve_as_measured() {
+  python - "$1" <<'PY'
+import sys, pathlib, yaml
+path = pathlib.Path(sys.argv[1]) / "backend.yaml"
+data = yaml.safe_load(path.read_text())
+data.update(actor_augmentations=16, actor_least_turn=True, actor_stage_two_answers="pose",
+            actor_stage_two_augmentations=8)
+tmp = path.with_suffix(".tmp")
+tmp.write_text(yaml.safe_dump(data, sort_keys=False))
+tmp.replace(path)
+PY
+}
+
+demos800() {
+  [[ -d data/demos800 ]] && return 0  # moved into place last: a rerun after that has nothing to do
+  side_by_side "$py.record_demo --sim --task all --demos 100 --perturbations 0 --seed 0 --out data/demos400_s0" \
+               "$py.record_demo --sim --task all --demos 100 --perturbations 0 --seed 1 --out data/demos400_s1"
+  $py.annotate data/demos400_s0 && $py.annotate data/demos400_s1
+  $py.dataset merge data/demos400_s1 --into data/demos400_s0
+  mv data/demos400_s0 data/demos800
+}
+
+# The same scenes with another goal (record_demo --variation): seed 0's stores beside seed 1's.
+variations_of_seed() {
+  local s=$1 fv sv bv
+  if [ "$s" = 0 ]; then fv=1; sv=0; bv=9; else fv=4; sv=3; bv=14; fi
+  local record="$py.record_demo --sim --perturbations 0 --seed $s"
+  $record --task pick_and_place_fruit --demos 100 --variation $fv --out data/cv_fruit_s$s
+  $record --task put_item_on_shelf --demos 100 --variation $sv --out data/cv_shelf_s$s
+  $record --task push_buttons --demos 60 --variation $bv --out data/cv_buttons_s$s
+}
+
+cv1320() {
+  rm -rf data/cv1320 && cp -al data/demos800 data/cv1320  # hard links: annotate rewrites by rename
+  for s in cv_fruit_s0 cv_fruit_s1 cv_shelf_s0 cv_shelf_s1 cv_buttons_s0 cv_buttons_s1; do
+    $py.annotate data/$s && $py.dataset merge data/$s --into data/cv1320
+  done
+}
+
+real15() {
+  $py.record_demo --sim --domain real --task all --demos 15 --perturbations 3 --out data/real15
+  $py.annotate data/real15
+}
+
+# Stage two on the grasp approaches, trained on a copy of a finished stage one.
+stage_two() {
+  rm -rf "runs/$2" && cp -r "runs/$1" "runs/$2"
+  $py.train data/cv1320 --out "runs/$2" --recipe "$main/training/actor_approach_yaw.yaml" --part actor --no-progress
+}
+
+# 540 of demos800's demos (a store of symlinks), rolled out with ay2_pose's own mistakes.
+dagger540() {
+  rm -rf data/dg_src && mkdir data/dg_src && cp data/demos800/store.json data/dg_src/
+  for i in $(seq 0 39) $(seq 100 199) $(seq 500 599) $(seq 200 259) $(seq 600 639) $(seq 300 399) $(seq 700 799); do
+    ln -s "$work/data/demos800/$(printf episode_%06d "$i")" data/dg_src/
+  done
+  $py.augment data/dg_src --out data/dagger540 --candidates 0 --keep 0 --mistakes-from runs/ay2_pose --workers 2 \
+    --no-progress
+  $py.annotate data/dagger540
+}
+
+dg800() {
+  rm -rf data/dg800 && cp -al data/demos800 data/dg800
+  $py.dataset merge data/dagger540 --into data/dg800
+}
+
+export main work log py
+export -f stage side_by_side serve_as_measured demos800 variations_of_seed cv1320 real15 stage_two dagger540 dg800
+echo "sim_to_real: $work (main: $main), $(nproc) cores"
+stage demos800 demos800
+side_by_side "stage variations_s0 variations_of_seed 0" "stage variations_s1 variations_of_seed 1"
+stage cv1320 cv1320
+stage actor_demos800_long $py.train data/demos800 --out runs/actor_demos800_long \
+  --recipe "$main/training/actor_demos_far_long.yaml" --part actor --no-progress
+stage approach_yaw2 stage_two actor_demos800_long approach_yaw2
+stage ay2_pose eval 'rm -rf runs/ay2_pose && cp -r runs/approach_yaw2 runs/ay2_pose && serve_as_measured runs/ay2_pose'
+# The rollouts' two workers and the real-domain recorder share the cores (none of them spin-waits).
+side_by_side "stage dagger540 dagger540" "stage real15 real15"
+stage dg800 dg800
+stage dagger $py.train data/dg800 --out runs/dagger --recipe "$main/training/actor_dagger.yaml" --part actor \
+  --no-progress
+stage dagger_two stage_two dagger dagger_two
+stage dg_pose eval 'rm -rf runs/dg_pose && cp -r runs/dagger_two runs/dg_pose && serve_as_measured runs/dg_pose'
+stage ft_dagger3 $py.finetune --from-sim runs/dagger_two data/real15 --replay data/dagger540 --out runs/ft_dagger3 \
+  --recipe "$main/training/finetune_dagger.yaml" --part actor --no-progress
+stage ft_pose serve_as_measured runs/ft_dagger3
+stage scratch_dagger $py.finetune --scratch data/real15 --out runs/scratch_dagger \
+  --recipe "$main/training/finetune_dagger.yaml" --part actor --no-progress
+stage scratch_pose serve_as_measured runs/scratch_dagger
+stage evaluate $py.evaluate --checkpoint sim_only=runs/dg_pose --checkpoint scratch=runs/scratch_dagger \
+  --checkpoint from_sim=runs/ft_dagger3 --task all --episodes 20 --seeds 0 --goal-change-fraction 0 \
+  --domain real --instructions oracle --workers 2 --out out/sim_to_real --json out/sim_to_real/result.json
+cat out/sim_to_real/results.md
