@@ -3,10 +3,14 @@ applied together to the cloud, the end-effector pose (proprioception) and the ta
 
 Draws whose target leaves the scene bounds are redrawn (up to `tries` times, then that sample is
 left unaugmented), so the label always stays inside the volume the heatmaps can express.
+
+Colour jitter (off by default) recolours each sample's cloud as another camera and light would:
+one brightness, saturation, hue turn and white-balance cast per sample; the geometry is untouched.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
@@ -124,3 +128,45 @@ def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: t
         quat = nearest_home_half_turn(quat)
     return (move_points(points, R, shift, cube), move_poses(X_BaseEE, R, shift, cube),
             move_points(target_position, R, shift, cube), quat)
+
+
+@dataclasses.dataclass(frozen=True)
+class ColourJitter:
+    """Ranges of the per-sample colour jitter; all 0 = none (TrainConfig's colour_* keys)."""
+
+    brightness: float = 0.0  # colours scaled by U(1 - x, 1 + x)
+    saturation: float = 0.0  # distance from each point's grey scaled by U(1 - x, 1 + x)
+    hue_deg: float = 0.0  # colours turned about the grey axis by U(-x, x) degrees
+    channel_gain: float = 0.0  # each of R, G, B scaled by its own U(1 - x, 1 + x)
+
+    @property
+    def active(self) -> bool:
+        return any((self.brightness, self.saturation, self.hue_deg, self.channel_gain))
+
+
+def grey_axis_rotation(angle_rad: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) rotations of RGB about the grey axis (1, 1, 1): a hue turn that keeps greys grey."""
+    k = torch.full((3,), 1 / math.sqrt(3))
+    K = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    c, s = torch.cos(angle_rad)[:, None, None], torch.sin(angle_rad)[:, None, None]
+    return c * torch.eye(3) + s * K + (1 - c) * torch.outer(k, k)
+
+
+def jitter_colours(colors: torch.Tensor, jitter: ColourJitter, generator: torch.Generator) -> torch.Tensor:
+    """colors (B, N, 3) in 0..1 -> a new tensor, each sample recoloured by its own draw, clipped to 0..1.
+    An inactive jitter returns `colors` itself and draws nothing from `generator`."""
+    if not jitter.active:
+        return colors
+    B = colors.shape[0]
+
+    def scale(x: float, *shape: int) -> torch.Tensor:
+        return 1 + (torch.rand(B, *shape, generator=generator) * 2 - 1) * x
+
+    hue = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(jitter.hue_deg)
+    saturation, brightness, gain = scale(jitter.saturation), scale(jitter.brightness), scale(jitter.channel_gain, 3)
+    c = colors.cpu()
+    grey = c.mean(-1, keepdim=True)
+    c = grey + (c - grey) * saturation[:, None, None]
+    c = torch.einsum("bij,bnj->bni", grey_axis_rotation(hue), c)
+    c = c * (brightness[:, None, None] * gain[:, None, :])
+    return c.clamp(0, 1).to(colors)

@@ -40,6 +40,12 @@ class TrainConfig:
     augment_xyz_fraction: float = 0.125  # translation up to +/- this fraction of the bounds (RVT: 0.125)
     augment_yaw_deg: float = 45.0  # rotation about +Z through the bounds centre up to +/- this (RVT: 45)
     canonical_half_turn: bool = True  # relabel turned grasps by the experts' half-turn convention (augment.py)
+    # Colour jitter of each training sample's cloud (augment.ColourJitter), 0 = none: another camera's
+    # white balance and another room's light, which the clean twin never shows.
+    colour_brightness: float = 0.0  # colours scaled by U(1 - x, 1 + x)
+    colour_saturation: float = 0.0  # saturation scaled by U(1 - x, 1 + x)
+    colour_hue_deg: float = 0.0  # hue turned by U(-x, x) degrees
+    colour_channel_gain: float = 0.0  # each channel scaled by U(1 - x, 1 + x)
     checkpoint_every: int = 500  # steps between checkpoints (one is always written at the end)
     seed: int = 0
 
@@ -52,6 +58,12 @@ class TrainConfig:
             raise ConfigError("train.lr must be > 0, train.min_lr_ratio in [0, 1], train.warmup_steps >= 0")
         if not 0 <= self.augment_xyz_fraction < 0.5 or not 0 <= self.augment_yaw_deg <= 180:
             raise ConfigError("train.augment_xyz_fraction must be in [0, 0.5) and augment_yaw_deg in [0, 180]")
+        for key in ("colour_brightness", "colour_saturation", "colour_channel_gain"):
+            if not 0 <= getattr(self, key) < 1:
+                raise ConfigError(f"train.{key} must be in [0, 1) (a scale of U(1 - x, 1 + x)), "
+                                  f"got {getattr(self, key)}")
+        if not 0 <= self.colour_hue_deg <= 180:
+            raise ConfigError(f"train.colour_hue_deg must be in [0, 180], got {self.colour_hue_deg}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -17,7 +17,8 @@ DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recove
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
-              "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger")
+              "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
+              "actor_approach_yaw_colour")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
@@ -74,6 +75,23 @@ def test_the_dagger_stage_one_is_what_approach_yaw_trains_a_second_stage_on():
     two_stage = load_recipe(TRAINING_DIR / "actor_approach_yaw.yaml").actor()
     assert dagger.actor() == dataclasses.replace(two_stage, stage_two=None)
     assert dagger.recovery_repeats > 1 and dagger.expert_steps_once and "recovery" in dagger.transitions
+
+
+def test_the_colour_jittered_dagger_recipes_differ_from_the_measured_ones_in_colour_only():
+    """actor_dagger_colour = actor_dagger + colour jitter; its stage one is what approach_yaw_colour
+    trains a second stage on, and that second stage is approach_yaw's + the same jitter."""
+    colour = {"colour_brightness": 0.25, "colour_saturation": 0.3, "colour_hue_deg": 15.0, "colour_channel_gain": 0.1}
+
+    def jittered(config):
+        return dataclasses.replace(config, train=dataclasses.replace(config.train, **colour))
+
+    dagger, dagger_colour = (load_recipe(TRAINING_DIR / f"{n}.yaml") for n in ("actor_dagger", "actor_dagger_colour"))
+    assert dagger_colour.actor() == jittered(dagger.actor())
+    assert dataclasses.replace(dagger_colour, name=dagger.name, actor_overrides=dagger.actor_overrides) == dagger
+    yaw, yaw_colour = (load_recipe(TRAINING_DIR / f"{n}.yaml").actor()
+                       for n in ("actor_approach_yaw", "actor_approach_yaw_colour"))
+    assert dataclasses.replace(yaw_colour, stage_two=None) == dagger_colour.actor()
+    assert yaw_colour.stage_two == jittered(yaw.stage_two)
 
 
 def test_paper_recipes_carry_the_papers_numbers():
