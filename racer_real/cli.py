@@ -28,13 +28,16 @@ def add_common_args(parser: argparse.ArgumentParser, station: bool = True) -> No
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the machine-readable result here")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     if station:
+        from racer_real.station.domain import DOMAIN_NAMES  # here: the station package imports Drake
+
         parser.add_argument("--scenario", type=Path, metavar="YAML",
                             help="station scenario YAML (default: station/default.yaml)")
         parser.add_argument("--camera-pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                             help="camera pose in the robot base frame (metres, degrees); overrides the scenario")
         parser.add_argument("--meshcat", action="store_true", help="serve Drake's Meshcat viewer and print its URL")
-        parser.add_argument("--domain", choices=["sim", "real"], default=None,
-                            help="the clean twin (sim), or its shifted 'real' domain for sim-to-real experiments (default: the scenario's)")
+        parser.add_argument("--domain", choices=DOMAIN_NAMES, default=None,
+                            help="the clean twin (sim), its shifted 'real' domain for sim-to-real experiments, or "
+                                 "one half of it (real_appearance, real_geometry) (default: the scenario's)")
 
 
 def add_device_args(parser: argparse.ArgumentParser) -> None:

@@ -36,6 +36,8 @@ SERVER_START_TIMEOUT_S = 180.0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from racer_real.station.domain import DOMAIN_NAMES  # here: the station package imports Drake
+
     parser = argparse.ArgumentParser(prog="python -m racer_real.evaluate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", action="append", required=True, metavar="[LABEL=]DIR",
@@ -45,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seed groups (mean ± std over them)")
     parser.add_argument("--goal-change-fraction", type=float, default=0.3,
                         help="share of each task's episodes whose goal changes mid-episode (default 0.3)")
-    parser.add_argument("--domain", choices=["sim", "real"], default="sim", help="clean twin or its real domain")
+    parser.add_argument("--domain", choices=DOMAIN_NAMES, default="sim",
+                        help="clean twin (sim), its real domain, or one half of it (real_appearance, real_geometry)")
     parser.add_argument("--max-steps", type=int, default=20, help="motions per episode (default 20)")
     parser.add_argument("--instructions", choices=["supervisor", "oracle", "human"], default="supervisor",
                         help="who speaks to the actor: the checkpoint's supervisor (default); oracle = the twin's "

@@ -94,7 +94,7 @@ def _run_sim(args, store: EpisodeStore, tasks: tuple[str, ...], config: Recorder
                     record_expert_episode(station, store, perturbations=args.perturbations, config=config,
                                           rng=rng_for(args.seed, task, demo_index), demo_index=demo_index,
                                           variation=args.variation,
-                                          domain="real" if scenario.domain.name == "real" else "sim")
+                                          domain=scenario.domain.episode_label)
                     progress.update(1)
             except DemoFailed as e:
                 errors.append(str(e))

@@ -4,7 +4,11 @@
 # round, 15 real-domain demos per task, the fine-tunes from sim and from scratch, and the closed-loop
 # evaluation of sim only / scratch / from sim in the real domain (oracle instructions, 20 per task).
 #
-#   bash tools/sim_to_real.sh [WORK_DIR]     # default: the current folder; writes WORK/data, WORK/runs, WORK/out
+#   bash tools/sim_to_real.sh [--colour] [WORK_DIR]  # default: the current folder; writes WORK/data, runs, out
+#
+# --colour: the DAgger actor trained with colour jitter (training/actor_dagger_colour.yaml and
+# actor_approach_yaw_colour.yaml) in runs/dagger_colour*, fine-tuned into runs/ft_colour, evaluated into
+# out/sim_to_real_colour; the demos, rollouts, real15 and the scratch run are shared with the plain one.
 #
 # About 4 hours on a 2-core VM. One stage at a time: the recipes train on both cores (torch_threads: 2,
 # whose OpenMP threads spin-wait beside another busy process), the recorders run one per core.
@@ -13,6 +17,8 @@
 # skipped by their marker in WORK/.sim_to_real/. Logs: WORK/logs/sim_to_real/.
 set -euo pipefail
 main="$(cd "$(dirname "$0")/.." && pwd)"
+variant=""
+if [[ "${1:-}" == --colour ]]; then variant=_colour; shift; fi
 work="$(cd "${1:-.}" && pwd)"
 cd "$work"
 mkdir -p data runs out logs/sim_to_real .sim_to_real
@@ -88,10 +94,11 @@ real15() {
   $py.annotate data/real15
 }
 
-# Stage two on the grasp approaches, trained on a copy of a finished stage one.
+# Stage two on the grasp approaches (recipe $3, default actor_approach_yaw), on a copy of a finished stage one.
 stage_two() {
   rm -rf "runs/$2" && cp -r "runs/$1" "runs/$2"
-  $py.train data/cv1320 --out "runs/$2" --recipe "$main/training/actor_approach_yaw.yaml" --part actor --no-progress
+  $py.train data/cv1320 --out "runs/$2" --recipe "$main/training/${3:-actor_approach_yaw}.yaml" --part actor \
+    --no-progress
 }
 
 # 540 of demos800's demos (a store of symlinks), rolled out with ay2_pose's own mistakes.
@@ -112,7 +119,7 @@ dg800() {
 
 export main work log py
 export -f stage side_by_side serve_as_measured demos800 variations_of_seed cv1320 real15 stage_two dagger540 dg800
-echo "sim_to_real: $work (main: $main), $(nproc) cores"
+echo "sim_to_real${variant}: $work (main: $main), $(nproc) cores"
 stage demos800 demos800
 side_by_side "stage variations_s0 variations_of_seed 0" "stage variations_s1 variations_of_seed 1"
 stage cv1320 cv1320
@@ -123,17 +130,21 @@ stage ay2_pose eval 'rm -rf runs/ay2_pose && cp -r runs/approach_yaw2 runs/ay2_p
 # The rollouts' two workers and the real-domain recorder share the cores (none of them spin-waits).
 side_by_side "stage dagger540 dagger540" "stage real15 real15"
 stage dg800 dg800
-stage dagger $py.train data/dg800 --out runs/dagger --recipe "$main/training/actor_dagger.yaml" --part actor \
-  --no-progress
-stage dagger_two stage_two dagger dagger_two
-stage dg_pose eval 'rm -rf runs/dg_pose && cp -r runs/dagger_two runs/dg_pose && serve_as_measured runs/dg_pose'
-stage ft_dagger3 $py.finetune --from-sim runs/dagger_two data/real15 --replay data/dagger540 --out runs/ft_dagger3 \
+# The DAgger actor: stage one on the demos and the corrections of ay2_pose's misses, then stage two.
+dagger=dagger$variant sim=dagger${variant}_two pose=dg${variant:+c}_pose ft=ft${variant:-_dagger3}
+stage $dagger $py.train data/dg800 --out runs/$dagger --recipe "$main/training/actor_dagger$variant.yaml" \
+  --part actor --no-progress
+stage $sim stage_two $dagger $sim actor_approach_yaw$variant
+stage $pose eval "rm -rf runs/$pose && cp -r runs/$sim runs/$pose && serve_as_measured runs/$pose"
+stage $ft $py.finetune --from-sim runs/$sim data/real15 --replay data/dagger540 --out runs/$ft \
   --recipe "$main/training/finetune_dagger.yaml" --part actor --no-progress
-stage ft_pose serve_as_measured runs/ft_dagger3
+stage ${ft}_pose serve_as_measured runs/$ft
+# From random weights: the same recipe without the sim model, so one run serves both variants.
 stage scratch_dagger $py.finetune --scratch data/real15 --out runs/scratch_dagger \
   --recipe "$main/training/finetune_dagger.yaml" --part actor --no-progress
 stage scratch_pose serve_as_measured runs/scratch_dagger
-stage evaluate $py.evaluate --checkpoint sim_only=runs/dg_pose --checkpoint scratch=runs/scratch_dagger \
-  --checkpoint from_sim=runs/ft_dagger3 --task all --episodes 20 --seeds 0 --goal-change-fraction 0 \
-  --domain real --instructions oracle --workers 2 --out out/sim_to_real --json out/sim_to_real/result.json
-cat out/sim_to_real/results.md
+results=out/sim_to_real$variant
+stage evaluate$variant $py.evaluate --checkpoint sim_only=runs/$pose --checkpoint scratch=runs/scratch_dagger \
+  --checkpoint from_sim=runs/$ft --task all --episodes 20 --seeds 0 --goal-change-fraction 0 \
+  --domain real --instructions oracle --workers 2 --out $results --json $results/result.json
+cat $results/results.md

@@ -48,7 +48,7 @@ class RunSettings:
     seed: int = 0
     scenario: str | None = None
     camera_pose: tuple[float, ...] | None = None
-    domain: str | None = None  # "sim" or "real": the twin's domain to roll out in (None: the scenario's)
+    domain: str | None = None  # a station.domain preset to roll out in (None: the scenario's)
     mistakes_from: str | None = None  # a servable checkpoint whose own misses are candidates too (policy.py)
 
 
@@ -162,7 +162,8 @@ def augment_store(settings: RunSettings, workers: int, limit: int | None = None,
 
     source = EpisodeStore(settings.source)
     episodes = [source.load(episode_id) for episode_id in source.episode_ids()]
-    _check_domains(episodes, load_scenario(settings.scenario, domain=settings.domain).domain.name, settings.source)
+    _check_domains(episodes, load_scenario(settings.scenario, domain=settings.domain).domain.episode_label,
+                   settings.source)
     if settings.mistakes_from:  # before OUT is made: a policy that cannot be asked fails every source
         from racer_real.augmentation.policy import check_instructions
 

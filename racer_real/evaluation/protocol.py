@@ -17,7 +17,7 @@ class EvalConfig:
     goal_change_fraction: float = 0.3  # the last 30% of each task's episodes switch goal (paper: 3 of 10)
     seed_groups: tuple[int, ...] = (0,)  # mean +/- std is taken over these
     max_steps: int = 20  # motions per episode
-    domain: str = "sim"  # "sim" (clean twin) or "real" (the twin's shifted real domain)
+    domain: str = "sim"  # "sim" (clean twin), "real" (the twin's shifted real domain) or one half of it
     protocol: str = "regular"  # "regular" (goal change included) or "unseen" (held-out tasks)
     instructions: str = "supervisor"  # supervisor | oracle (the expert's rich instruction) | human (RACER+H)
     # The instructor counts an expert keyframe as reached within this distance / angle (same gripper state).
@@ -28,8 +28,10 @@ class EvalConfig:
             raise ConfigError("--episodes and --max-steps must be at least 1")
         if not 0.0 <= self.goal_change_fraction <= 1.0:
             raise ConfigError(f"--goal-change-fraction must lie in [0, 1], got {self.goal_change_fraction}")
-        if self.domain not in ("sim", "real"):
-            raise ConfigError(f"--domain must be sim or real, got {self.domain!r}")
+        from racer_real.station.domain import DOMAIN_NAMES  # here: the station package imports Drake
+
+        if self.domain not in DOMAIN_NAMES:
+            raise ConfigError(f"--domain must be one of {', '.join(DOMAIN_NAMES)}, got {self.domain!r}")
         if self.instructions not in ("supervisor", "oracle", "human"):
             raise ConfigError(f"--instructions must be supervisor, oracle or human, got {self.instructions!r}")
         if not (self.reach_tolerance[0] > 0 and self.reach_tolerance[1] > 0):

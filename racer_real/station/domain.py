@@ -30,9 +30,6 @@ import numpy as np
 
 from racer_real.errors import ConfigError, closest_names
 
-DOMAIN_NAMES = ("sim", "real")
-
-
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class LightConfig:
     """One light of the VTK renderer (Drake's LightParameter), in the world (= base) frame."""
@@ -83,6 +80,11 @@ class DomainConfig:
     def is_identity(self) -> bool:
         return dataclasses.replace(self, name="sim", seed=0) == DomainConfig()
 
+    @property
+    def episode_label(self) -> str:
+        """What an episode recorded here is labelled (EpisodeInfo.domain): "sim" unshifted, else "real"."""
+        return "sim" if self.is_identity else "real"
+
 
 PRESETS: dict[str, DomainConfig] = {
     "sim": DomainConfig(),
@@ -97,6 +99,17 @@ PRESETS: dict[str, DomainConfig] = {
         background_rgb=(0.42, 0.42, 0.40), camera_jitter_m=0.01, camera_jitter_deg=1.0,
         calibration_error_m=0.005, calibration_error_deg=0.6, depth_noise=True),
 }
+# The real domain in two halves, to tell which one a policy loses to: how the scene looks (colours,
+# table, lights, background), and where the camera is and is said to be (jitter, calibration error).
+# Same seed as "real": each half shifts exactly as the whole does.
+_APPEARANCE = ("hue_shift_deg", "saturation_scale", "value_scale", "table_rgb", "table_texture", "lights",
+               "background_rgb")
+_GEOMETRY = ("camera_jitter_m", "camera_jitter_deg", "calibration_error_m", "calibration_error_deg")
+PRESETS["real_appearance"] = dataclasses.replace(
+    PRESETS["real"], name="real_appearance", **{k: getattr(DomainConfig(), k) for k in _GEOMETRY})
+PRESETS["real_geometry"] = dataclasses.replace(
+    PRESETS["real"], name="real_geometry", **{k: getattr(DomainConfig(), k) for k in _APPEARANCE})
+DOMAIN_NAMES = tuple(PRESETS)
 
 
 def domain_preset(name: str) -> DomainConfig:

@@ -1,6 +1,9 @@
 import json
 
-from racer_real.evaluate import main
+import pytest
+
+from racer_real.errors import ConfigError
+from racer_real.evaluate import build_parser, main
 from racer_real.evaluation.protocol import EvalConfig, plan_episodes
 from racer_real.evaluation.report import markdown_table, summarise
 
@@ -13,6 +16,14 @@ def test_protocol_has_the_papers_goal_change_share_and_shared_seeds():
     assert sum(s.goal_change for s in racer) == 3  # 7 regular + 3 goal change, as the paper
     rvt = [s for s in specs if s.variant == "RVT" and s.task == "open_drawer" and s.seed_group == 0]
     assert [s.seed for s in racer] == [s.seed for s in rvt]  # every variant meets the same episodes
+
+
+def test_every_domain_preset_is_an_evaluation_domain_and_others_are_named_errors():
+    for domain in ("sim", "real", "real_appearance", "real_geometry"):
+        assert EvalConfig(tasks=("open_drawer",), domain=domain).domain == domain
+        assert build_parser().parse_args(["--checkpoint", "x", "--domain", domain]).domain == domain
+    with pytest.raises(ConfigError, match="real_appearance"):
+        EvalConfig(tasks=("open_drawer",), domain="reel")
 
 
 def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):

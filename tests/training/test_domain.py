@@ -65,3 +65,23 @@ def test_domain_configs_are_checked():
         domain_preset("rea")
     with pytest.raises(ConfigError, match="camera_jitter_m"):
         DomainConfig(camera_jitter_m=-1)
+
+
+def test_the_real_domain_splits_into_appearance_and_geometry():
+    """real_appearance + real_geometry = real: each half keeps its keys (and the seed), the other's are the sim's."""
+    import dataclasses
+
+    from racer_real.station.domain import DOMAIN_NAMES
+
+    real, sim = domain_preset("real"), domain_preset("sim")
+    looks, where = domain_preset("real_appearance"), domain_preset("real_geometry")
+    assert set(DOMAIN_NAMES) == {"sim", "real", "real_appearance", "real_geometry"}
+    for field in dataclasses.fields(DomainConfig):
+        if field.name == "name":
+            continue
+        a, b, r, s = (getattr(c, field.name) for c in (looks, where, real, sim))
+        assert r in (a, b) and (a == r or a == s) and (b == r or b == s), field.name
+        assert (a == r) != (b == r) or field.name in ("seed", "depth_noise") or r == s, field.name
+    assert looks.camera_jitter_m == 0 and looks.lights == real.lights
+    assert where.calibration_error_m == real.calibration_error_m and where.lights == ()
+    assert [c.episode_label for c in (sim, real, looks, where)] == ["sim", "real", "real", "real"]
