@@ -169,15 +169,15 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
             data = ActorData.from_steps(data.train_steps, data.val_steps, actor_config, recipe)
         data_s = time.perf_counter() - t0
         out.write_recipe(recipe)
-        metrics, wall, sup_counts = {}, {"data": data_s}, None
+        metrics, wall, sup_counts = {}, {}, None
         if part != "supervisor":
             actor = _train_actor(recipe, actor_config, data, out, sim, stop_after, progress)
             if actor["step"] > actor["start"]:  # re-run when finished, it trained nothing: keep the card's numbers
-                metrics["actor"], wall["actor"] = actor["metrics"], actor["wall_s"]
+                metrics["actor"], wall["actor"], wall["data"] = actor["metrics"], actor["wall_s"], data_s
         if supervisor_config is not None and _rank() == 0 and (
                 part == "supervisor" or (part == "both" and actor["step"] >= actor_config.total_steps)):
             sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
-            metrics["supervisor"], wall["supervisor"] = sup["metrics"], sup["wall_s"]
+            metrics["supervisor"], wall["supervisor"], wall["data"] = sup["metrics"], sup["wall_s"], data_s
             sup_counts = sup["counts"]
         # The other part may have run, or finished, in another process while this one trained (and an
         # earlier run may have trained what this one found done): read their results only now.

@@ -37,6 +37,7 @@ def test_resume_continues_from_the_step_it_stopped_at(store, tmp_path):
     # ... and the card keeps the numbers of the run that trained (it used to say 0 steps, NaN loss).
     assert again.card["metrics"]["actor"] == trained["metrics"]["actor"]
     assert again.card["wall_time_s"]["actor"] == trained["wall_time_s"]["actor"]
+    assert again.card["wall_time_s"]["data"] == trained["wall_time_s"]["data"]  # not the re-run's own load
 
 
 def test_parts_train_separately_into_one_folder_servable_when_both_are_done(store, tmp_path):
