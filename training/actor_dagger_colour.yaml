@@ -1,4 +1,4 @@
-# actor_dagger with colour jitter (actor.augment.ColourJitter) on every training sample: the clean twin
+# actor_dagger with colour jitter (actor.augment.jitter_colours) on every training sample: the clean twin
 # shows each object in one colour under one light, so a sim actor learns those colours; a real camera
 # and room (the twin's real domain: hue +/-12 deg, saturation x0.7-0.95, brightness x0.75-1, a warm
 # key light) show others. The ranges cover those shifts; the geometry and every other key are actor_dagger's.

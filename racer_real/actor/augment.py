@@ -10,7 +10,6 @@ one brightness, saturation, hue turn and white-balance cast per sample; the geom
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import torch
@@ -130,20 +129,6 @@ def se3_augment(points: torch.Tensor, X_BaseEE: torch.Tensor, target_position: t
             move_points(target_position, R, shift, cube), quat)
 
 
-@dataclasses.dataclass(frozen=True)
-class ColourJitter:
-    """Ranges of the per-sample colour jitter; all 0 = none (TrainConfig's colour_* keys)."""
-
-    brightness: float = 0.0  # colours scaled by U(1 - x, 1 + x)
-    saturation: float = 0.0  # distance from each point's grey scaled by U(1 - x, 1 + x)
-    hue_deg: float = 0.0  # colours turned about the grey axis by U(-x, x) degrees
-    channel_gain: float = 0.0  # each of R, G, B scaled by its own U(1 - x, 1 + x)
-
-    @property
-    def active(self) -> bool:
-        return any((self.brightness, self.saturation, self.hue_deg, self.channel_gain))
-
-
 def grey_axis_rotation(angle_rad: torch.Tensor) -> torch.Tensor:
     """(B, 3, 3) rotations of RGB about the grey axis (1, 1, 1): a hue turn that keeps greys grey."""
     k = torch.full((3,), 1 / math.sqrt(3))
@@ -152,21 +137,24 @@ def grey_axis_rotation(angle_rad: torch.Tensor) -> torch.Tensor:
     return c * torch.eye(3) + s * K + (1 - c) * torch.outer(k, k)
 
 
-def jitter_colours(colors: torch.Tensor, jitter: ColourJitter, generator: torch.Generator) -> torch.Tensor:
-    """colors (B, N, 3) in 0..1 -> a new tensor, each sample recoloured by its own draw, clipped to 0..1.
-    An inactive jitter returns `colors` itself and draws nothing from `generator`."""
-    if not jitter.active:
+def jitter_colours(colors: torch.Tensor, brightness: float, saturation: float, hue_deg: float,
+                   channel_gain: float, generator: torch.Generator) -> torch.Tensor:
+    """colors (B, N, 3) in 0..1 -> a new tensor, each sample recoloured by its own draw, clipped to 0..1:
+    colours x U(1 - brightness, 1 + brightness), distance from each point's grey x U(1 - saturation,
+    1 + saturation), a turn about the grey axis by U(-hue_deg, hue_deg), each channel x U(1 - channel_gain,
+    1 + channel_gain). All 0 returns `colors` itself and draws nothing from `generator`."""
+    if not any((brightness, saturation, hue_deg, channel_gain)):
         return colors
     B = colors.shape[0]
 
     def scale(x: float, *shape: int) -> torch.Tensor:
         return 1 + (torch.rand(B, *shape, generator=generator) * 2 - 1) * x
 
-    hue = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(jitter.hue_deg)
-    saturation, brightness, gain = scale(jitter.saturation), scale(jitter.brightness), scale(jitter.channel_gain, 3)
+    hue = (torch.rand(B, generator=generator) * 2 - 1) * math.radians(hue_deg)
+    s, b, gain = scale(saturation), scale(brightness), scale(channel_gain, 3)
     c = colors.cpu()
     grey = c.mean(-1, keepdim=True)
-    c = grey + (c - grey) * saturation[:, None, None]
+    c = grey + (c - grey) * s[:, None, None]
     c = torch.einsum("bij,bnj->bni", grey_axis_rotation(hue), c)
-    c = c * (brightness[:, None, None] * gain[:, None, :])
+    c = c * (b[:, None, None] * gain[:, None, :])
     return c.clamp(0, 1).to(colors)

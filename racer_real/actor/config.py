@@ -40,7 +40,7 @@ class TrainConfig:
     augment_xyz_fraction: float = 0.125  # translation up to +/- this fraction of the bounds (RVT: 0.125)
     augment_yaw_deg: float = 45.0  # rotation about +Z through the bounds centre up to +/- this (RVT: 45)
     canonical_half_turn: bool = True  # relabel turned grasps by the experts' half-turn convention (augment.py)
-    # Colour jitter of each training sample's cloud (augment.ColourJitter), 0 = none: another camera's
+    # Colour jitter of each training sample's cloud (augment.jitter_colours), 0 = none: another camera's
     # white balance and another room's light, which the clean twin never shows.
     colour_brightness: float = 0.0  # colours scaled by U(1 - x, 1 + x)
     colour_saturation: float = 0.0  # saturation scaled by U(1 - x, 1 + x)

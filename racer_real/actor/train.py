@@ -16,7 +16,7 @@ from pathlib import Path
 
 import torch
 
-from racer_real.actor.augment import ColourJitter, jitter_colours, se3_augment
+from racer_real.actor.augment import jitter_colours, se3_augment
 from racer_real.actor.checkpoint import load_checkpoint, load_train_state, save_checkpoint
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import ActorBatch, ActorDataset, ActorSample, collate
@@ -76,9 +76,9 @@ def augment_batch(batch: ActorBatch, inputs: ActorInputs, config: ActorConfig, g
     pts, X, pos, quat = se3_augment(batch.points, batch.X_BaseEE, batch.target_position, batch.target_quat,
                                     inputs.cube, t.augment_xyz_fraction, t.augment_yaw_deg, gen,
                                     canonical_half_turn=t.canonical_half_turn)
-    jitter = ColourJitter(t.colour_brightness, t.colour_saturation, t.colour_hue_deg, t.colour_channel_gain)
-    return dataclasses.replace(batch, points=pts, colors=jitter_colours(batch.colors, jitter, gen), X_BaseEE=X,
-                               target_position=pos, target_quat=quat)
+    colors = jitter_colours(batch.colors, t.colour_brightness, t.colour_saturation, t.colour_hue_deg,
+                            t.colour_channel_gain, gen)
+    return dataclasses.replace(batch, points=pts, colors=colors, X_BaseEE=X, target_position=pos, target_quat=quat)
 
 
 def train_actor(config: ActorConfig, samples: list[ActorSample], out_dir: str | Path, *,

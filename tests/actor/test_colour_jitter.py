@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from actor_synth import scene_samples
-from racer_real.actor.augment import ColourJitter, grey_axis_rotation, jitter_colours
+from racer_real.actor.augment import grey_axis_rotation, jitter_colours
 from racer_real.actor.config import TrainConfig
 from racer_real.actor.data import collate
 from racer_real.actor.inputs import ActorInputs
@@ -29,18 +29,19 @@ def test_hue_turn_keeps_greys_and_brightness_and_turns_by_the_angle():
     assert torch.allclose(turned.mean(-1), c.mean(-1), atol=1e-6)  # the mean channel (grey) is kept
 
 
-def test_no_jitter_is_identity_and_off_by_default():
-    assert not ColourJitter().active
+def test_no_jitter_is_the_input_itself_and_off_by_default():
     t = TrainConfig()
     assert (t.colour_brightness, t.colour_saturation, t.colour_hue_deg, t.colour_channel_gain) == (0, 0, 0, 0)
-    c = _colours()
-    assert torch.equal(jitter_colours(c, ColourJitter(), torch.Generator().manual_seed(0)), c)
+    c, g = _colours(), torch.Generator().manual_seed(0)
+    before = g.get_state()
+    assert jitter_colours(c, 0, 0, 0, 0, g) is c
+    assert torch.equal(g.get_state(), before)  # nothing drawn: the SE(3) stream of older recipes is unchanged
 
 
 def test_each_sample_gets_its_own_draw_within_the_ranges_and_a_seed_replays_it():
     c = _colours(batch=64)
-    jitter = ColourJitter(brightness=0.3)
-    out = jitter_colours(c, jitter, torch.Generator().manual_seed(5))
+    jitter = (0.3, 0, 0, 0)  # brightness alone
+    out = jitter_colours(c, *jitter, torch.Generator().manual_seed(5))
     assert not torch.equal(out, c) and out.shape == c.shape
     # Brightness alone: each sample's colours scaled by one factor in [0.7, 1.3] (clipped at 1).
     unclipped = (c * 1.3 < 1).all(-1)
@@ -48,19 +49,17 @@ def test_each_sample_gets_its_own_draw_within_the_ranges_and_a_seed_replays_it()
     factors = torch.stack([(out[b] / c[b].clamp_min(1e-6))[unclipped[b]].median() for b in range(64)])
     assert ratio.min() >= 0.7 - 1e-4 and ratio.max() <= 1.3 + 1e-4
     assert factors.std() > 0.1  # not one factor for the whole batch
-    assert torch.equal(out, jitter_colours(c, jitter, torch.Generator().manual_seed(5)))
-    assert not torch.equal(out, jitter_colours(c, jitter, torch.Generator().manual_seed(6)))
+    assert torch.equal(out, jitter_colours(c, *jitter, torch.Generator().manual_seed(5)))
+    assert not torch.equal(out, jitter_colours(c, *jitter, torch.Generator().manual_seed(6)))
 
 
-def test_saturation_zero_scale_greys_and_everything_stays_in_range():
+def test_saturation_keeps_each_points_grey_and_everything_stays_in_range():
     c = 0.4 + 0.2 * _colours(batch=8)  # doubled saturation stays inside 0..1: no clipping moves the grey
-    full = jitter_colours(c, ColourJitter(brightness=0.9, saturation=0.9, hue_deg=180, channel_gain=0.9),
-                          torch.Generator().manual_seed(1))
+    full = jitter_colours(c, 0.9, 0.9, 180, 0.9, torch.Generator().manual_seed(1))
     assert full.min() >= 0 and full.max() <= 1
-    assert jitter_colours(c, ColourJitter(), torch.Generator()) is c  # inactive: the input itself
     g = torch.Generator().manual_seed(2)
     # saturation 0.999: some samples lose almost all colour; their channels then sit near their grey.
-    out = jitter_colours(c, ColourJitter(saturation=0.999), g)
+    out = jitter_colours(c, 0, 0.999, 0, 0, g)
     spread = (out - out.mean(-1, keepdim=True)).abs().mean((1, 2)) / (c - c.mean(-1, keepdim=True)).abs().mean((1, 2))
     assert torch.allclose(out.mean(-1), c.mean(-1), atol=1e-5)  # saturation keeps each point's grey
     assert spread.min() < 0.5 and spread.max() > 1.2
