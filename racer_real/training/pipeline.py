@@ -248,13 +248,14 @@ def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
 
 
 def _adopt_stage_one(config: ActorConfig, actor_dir: Path) -> None:
-    """A one-stage actor in `actor_dir` trained with exactly this stage one's config becomes this
-    run's stage one (its config now names the stage two), so only stage two trains: a copy of a
-    trained actor's folder gets its second stage without retraining the first."""
-    if not (actor_dir / CONFIG).is_file():
+    """An actor in `actor_dir` trained with exactly this stage one's config, and no second stage yet,
+    becomes this run's stage one (its config now names this recipe's stage two), so only stage two
+    trains: a copy of a trained actor's folder gets its second stage, or a new one once the old
+    `stage_two/` folder is removed, without retraining the first."""
+    if not (actor_dir / CONFIG).is_file() or (actor_dir / STAGE_TWO_DIR / CONFIG).is_file():
         return
     saved = load_config(actor_dir)
-    if saved.stage_two is None and saved == dataclasses.replace(config, stage_two=None):
+    if saved.stage_two != config.stage_two and saved == dataclasses.replace(config, stage_two=saved.stage_two):
         save_config(actor_dir, config)
         logger.info("%s holds this recipe's stage one: keeping it, training stage two on top", actor_dir)
 

@@ -1,6 +1,7 @@
 """A run stopped part-way continues from the step it stopped at, and ends where an uninterrupted run ends."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -140,6 +141,17 @@ def test_a_trained_one_stage_actor_becomes_the_stage_one_of_a_two_stage_recipe(s
     assert (report.actor_start_step, report.actor_step, report.finished) == (6, 10, True)  # stage two's 4 only
     assert all((stage_one[k] == v).all() for k, v in load_file(out / "actor" / "model.safetensors").items())
     assert ActorPolicy.from_checkpoint(out / "actor").stage_two is not None
+
+    # Another stage two on the same stage one, once the old stage_two/ is removed: only it trains,
+    # and the folder's config names it (a served folder's two configs must agree).
+    shorter_two = {**STAGE_TWO, "train": {**STAGE_TWO["train"], "steps": 3}}
+    retrained = load_recipe(write_recipe(tmp_path / "r4", "two_again", supervisor_config="",
+                                         actor_overrides={**ci_actor(steps=6), "stage_two": shorter_two}))
+    shutil.rmtree(out / "actor" / "stage_two")
+    report = pretrain(retrained, store, out, progress=False)
+    assert (report.actor_start_step, report.actor_step, report.finished) == (6, 9, True)
+    assert all((stage_one[k] == v).all() for k, v in load_file(out / "actor" / "model.safetensors").items())
+    assert ActorPolicy.from_checkpoint(out / "actor").config.stage_two.train.steps == 3
 
     other = load_recipe(write_recipe(tmp_path / "r3", "other", supervisor_config="",
                                      actor_overrides={**ci_actor(steps=7), "stage_two": STAGE_TWO}))
