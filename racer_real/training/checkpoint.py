@@ -60,11 +60,19 @@ class RacerCheckpoint:
         path = self.root / CARD_JSON
         return json.loads(path.read_text()) if path.is_file() else {}
 
-    def write_backend(self, device: str = "auto", least_turn: bool = False) -> None:
+    def serving_settings(self) -> dict:
+        """What backend.yaml sets beyond which folders to serve (device, test-time augmentation, help
+        bias...): a person's choices, kept when the folder's backend.yaml is written again."""
+        path = self.root / BACKEND_FILE
+        data = yaml.safe_load(path.read_text()) if path.is_file() else None
+        return {k: v for k, v in (data or {}).items() if k not in ("kind", "actor", "supervisor")}
+
+    def write_backend(self, least_turn: bool = False, settings: dict | None = None) -> None:
         """`least_turn`: the actor learnt the experts' half-turn labels (train.canonical_half_turn),
-        which can sit half a turn from the arm's orientation: serve the nearer of the pair."""
+        which can sit half a turn from the arm's orientation: serve the nearer of the pair.
+        `settings` (`serving_settings` of this or another folder) override these defaults."""
         data = {"kind": "racer", "actor": ACTOR_DIR, "supervisor": SUPERVISOR_DIR if self.has_supervisor else "",
-                "device": device, "actor_least_turn": least_turn}
+                "device": "auto", "actor_least_turn": least_turn, **(settings or {})}
         atomic_write_text(self.root / BACKEND_FILE, "# Serve with: python -m racer_real.serve --checkpoint "
                           f"{self.root}\n" + yaml.safe_dump(data, sort_keys=False))
 

@@ -200,8 +200,9 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                 "metrics": metrics, "wall_time_s": wall, "finished": finished,
                 "actor_steps": {"start": actor["start"], "stop": actor["step"], "total": actor_config.total_steps}}
         if _rank() == 0:
-            if finished:
-                out.write_backend(least_turn=actor_config.train.canonical_half_turn)
+            if finished:  # served as the sim checkpoint was, and as this folder's backend.yaml says if it exists
+                settings = {**(sim.serving_settings() if sim else {}), **out.serving_settings()}
+                out.write_backend(least_turn=actor_config.train.canonical_half_turn, settings=settings)
             out.write_card(card)
     return TrainingReport(out_dir=out.root, mode=mode, actor_start_step=actor["start"], actor_step=actor["step"],
                           actor_total_steps=actor_config.total_steps, finished=finished, card=card)
