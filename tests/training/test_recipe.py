@@ -18,7 +18,7 @@ DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recove
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
               "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
-              "actor_approach_yaw_colour")
+              "actor_approach_yaw_colour", "finetune_dagger_gentle_two")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
