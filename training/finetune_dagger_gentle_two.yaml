@@ -1,7 +1,7 @@
 # finetune_dagger.yaml with stage two fine-tuned at a tenth of the learning rate. The shipped recipe's
 # stage two trains 6 epochs of the ~140 real approach crops (103 steps) at 3e-4 and coarsens the sim
 # stage two's grasp yaw: the first approach from home reaches its keyframe (2 cm / 6 deg) for 19 of 53
-# juice boxes and 11 of 23 bananas (real domain, seeds 100-199, tools/first_approach.py), 26 and 13 at
+# juice boxes and 11 of 23 bananas (real domain, seeds 100-199, evaluation.first_approach), 26 and 13 at
 # 3e-5 (lemons 15 -> 10 of 43, a count that moved that much between two probes). Closed loop (real
 # domain, oracle, seed group 0, 20 per task): 19/8/11/9 = 58.8% against the shipped recipe's 57.5%,
 # within what 20 per task can tell; measured on the colour chain (runs/ft_colour's stage one, stage two
