@@ -129,6 +129,13 @@ class ActorConfig:
     # drawer handle's side grasp follows the cabinet, which stage one sees whole (its first approach:
     # 1.9 degrees off from stage one, 6.5 from such a stage two). 180: any.
     refine_max_tilt_deg: float = 180.0
+    # Stage two only, with refine_open_approaches_m: also the closed gripper's moves (within
+    # refine_max_tilt_deg): the carries to the tray or shelf and the button presses, where stage
+    # one's 1.4 cm pixels left two thirds of the closed-loop stalls 1-3 cm off. Their position
+    # only: the grasp set the yaw, and stage one keeps it (0.2-1.9 degrees at the fruit's carry).
+    # Measured in the real domain: buttons 12 -> 18 of 20, but fruit 7 -> 4 and shelf 8 -> 3 (the
+    # shared stage two's approach yaw got worse; docs/training.md).
+    refine_closed_moves: bool = False
 
     def __post_init__(self):
         if not self.views or len(set(self.views)) != len(self.views):
@@ -160,9 +167,14 @@ class ActorConfig:
         if not 0 <= self.refine_max_tilt_deg <= 180:
             raise ConfigError(f"refine_max_tilt_deg must be in [0, 180] degrees (180 = any), "
                               f"got {self.refine_max_tilt_deg}")
-        if (self.refine_open_approaches_m > 0 or self.refine_max_tilt_deg < 180) and self.stage_two is not None:
-            raise ConfigError("refine_open_approaches_m and refine_max_tilt_deg are keys of stage_two (what the "
-                              "second stage refines), not of the first stage: move them under stage_two")
+        if (self.refine_open_approaches_m > 0 or self.refine_max_tilt_deg < 180 or self.refine_closed_moves) \
+                and self.stage_two is not None:
+            raise ConfigError("refine_open_approaches_m, refine_max_tilt_deg and refine_closed_moves are keys of "
+                              "stage_two (what the second stage refines), not of the first stage: move them under "
+                              "stage_two")
+        if self.refine_closed_moves and self.refine_open_approaches_m <= 0:
+            raise ConfigError("refine_closed_moves adds the closed gripper's moves to refine_open_approaches_m's "
+                              "approaches; with refine_open_approaches_m 0 stage two refines every step already")
         if self.stage_two is not None:
             if self.stage_two.stage_two is not None:
                 raise ConfigError("stage_two cannot have a stage_two of its own: two stages at most")

@@ -56,9 +56,11 @@ def is_approach(target_position, X_BaseEE, beyond_m: float) -> bool:
 def refined_by_stage_two(config: ActorConfig, target: Waypoint, X_BaseEE, gripper_open: bool) -> bool:
     """Whether stage two (`config`, the stage's own) trains on and refines the step to `target`:
     every step, or with `refine_open_approaches_m` only an open gripper's approach to the next
-    object, and with `refine_max_tilt_deg` only one pointing (nearly) straight down."""
+    object (with `refine_closed_moves` also a closed gripper's every move), and with
+    `refine_max_tilt_deg` only one pointing (nearly) straight down."""
     beyond_m = config.refine_open_approaches_m
-    if beyond_m > 0 and not (gripper_open and is_approach(target.position, X_BaseEE, beyond_m)):
+    chosen = is_approach(target.position, X_BaseEE, beyond_m) if gripper_open else config.refine_closed_moves
+    if beyond_m > 0 and not chosen:
         return False
     if config.refine_max_tilt_deg < 180:
         approach_z = Rotation.from_quat(target.quat_xyzw).as_matrix()[2, 2]  # base z of the gripper's +Z

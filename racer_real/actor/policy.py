@@ -199,6 +199,9 @@ class ActorPolicy:
             shift = np.abs(fine_position - waypoints[k].position).max()
             trusted = self.stage_two_max_shift_m <= 0 or shift <= self.stage_two_max_shift_m
             position = fine_position if self.stage_two_answers != "rotation" and trusted else waypoints[k].position
-            quat = f.quat_xyzw if self.stage_two_answers != "position" else waypoints[k].quat_xyzw
+            # a closed gripper's move (refine_closed_moves) keeps stage one's rotation: the grasp's
+            keep_rotation = self.stage_two_answers == "position" or (c.refine_closed_moves
+                                                                      and not observations[k].gripper_open)
+            quat = waypoints[k].quat_xyzw if keep_rotation else f.quat_xyzw
             refined[k] = dataclasses.replace(waypoints[k], position=position, quat_xyzw=quat)
         return refined

@@ -19,7 +19,10 @@ def summarise(records: list[dict]) -> dict:
     interventions, motions = defaultdict(int), defaultdict(int)
     reach = defaultdict(lambda: defaultdict(int))  # variant -> the instructor's reach counts, summed
     help_counts = defaultdict(lambda: defaultdict(int))  # variant -> asked / justified / catastrophic episodes
+    failed_at = defaultdict(lambda: defaultdict(int))  # variant -> failures by the gripper at the end
     for r in records:
+        if not r["success"] and r.get("end_gripper_open") is not None:  # older records lack it
+            failed_at[r["variant"]]["open" if r["end_gripper_open"] else "closed"] += 1
         asked, ruined = r.get("outcome") == "asked_for_help", r.get("catastrophe") is not None
         counts = help_counts[r["variant"]]
         counts["asked"] += asked
@@ -59,7 +62,10 @@ def summarise(records: list[dict]) -> dict:
                           # how many were right (the scene was ruined) and how many ruined scenes got one
                           "help": dict(help_counts[variant]),
                           "help_precision": _rate(help_counts[variant], "justified", "asked"),
-                          "help_recall": _rate(help_counts[variant], "justified", "catastrophic")}
+                          "help_recall": _rate(help_counts[variant], "justified", "catastrophic"),
+                          # the failures by the gripper they ended with: open, stuck at an approach to
+                          # grasp; closed, at a carry, a place or a press
+                          "failed_gripper": dict(failed_at[variant]) if variant in failed_at else None}
         summary[variant] = out
     return summary
 
@@ -72,10 +78,12 @@ def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
     helped = any(row["average"].get("intervention_rate") is not None for row in summary.values())
     judged = any(row["average"].get("first_try_reach_rate") is not None for row in summary.values())
     help_seen = any(any((row["average"].get("help") or {}).values()) for row in summary.values())
+    stalls = any(row["average"].get("failed_gripper") for row in summary.values())
     header = ("| variant | " + " | ".join(tasks) + " | average | goal change |" + (" interventions |" if helped else "")
               + (" keyframe reached: first try / after a miss |" if judged else "")
-              + (" asked for help: right / asked (ruined scenes) |" if help_seen else ""))
-    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped + judged + help_seen)]
+              + (" asked for help: right / asked (ruined scenes) |" if help_seen else "")
+              + (" failed with the gripper open / closed |" if stalls else ""))
+    lines = [header, "|" + "---|" * (len(tasks) + 3 + helped + judged + help_seen + stalls)]
     for variant, row in summary.items():
         cells = []
         for task in tasks:
@@ -94,6 +102,9 @@ def markdown_table(summary: dict, tasks: tuple[str, ...]) -> str:
             counts = avg.get("help") or {}
             line += (f" {counts.get('justified', 0)} / {counts.get('asked', 0)}"
                      f" ({counts.get('catastrophic', 0)}) |")
+        if stalls:
+            failed = avg.get("failed_gripper") or {}
+            line += f" {failed.get('open', 0)} / {failed.get('closed', 0)} |"
         lines.append(line)
     return "\n".join(lines) + "\n"
 

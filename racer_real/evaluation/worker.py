@@ -92,12 +92,13 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
         result = RobotLoop(env, client, validator, ScriptedConsole(script), log,
                            LoopConfig(max_steps=spec.max_steps), instructor=instructor).run()
     catastrophe = monitor.check()
+    end_gripper_open = bool(env.arm.get_state().gripper_open)  # a failure's stall: approach (open) or carry/press
     return {**dataclasses.asdict(spec), "key": spec.key, "goal": env.goal, "new_goal": new_goal,
             "success": bool(result.success), "outcome": result.outcome.value, "motions": result.motions,
             "holds": result.holds, "interventions": result.interventions, "message": result.message,
             "reach": instructor.reach_counts() if instructor is not None else None,
             "catastrophe": catastrophe.to_json() if catastrophe is not None else None,
-            "log_folder": result.log_folder, "wall_s": round(time.time() - t0, 2)}
+            "end_gripper_open": end_gripper_open, "log_folder": result.log_folder, "wall_s": round(time.time() - t0, 2)}
 
 
 def close(state: WorkerState) -> None:

@@ -88,6 +88,7 @@ class ImitatedStep:
     goal: str
     instruction: str
     task: str
+    replayed: bool = False  # from the --replay store, not the store trained on
 
     @property
     def observation(self) -> Observation:
@@ -98,7 +99,7 @@ class ImitatedStep:
         return self.step.action
 
 
-def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
+def imitated_steps(episodes, recipe: Recipe, replayed: bool = False) -> list[ImitatedStep]:
     """Every step of `episodes` whose transition the recipe imitates, with the recipe's instruction
     (with `expert_steps_once`, not the expert steps of an episode whose demo is among `episodes`)."""
     present = {e.episode_id for e in episodes if e.episode_id} if recipe.expert_steps_once else set()
@@ -108,14 +109,15 @@ def imitated_steps(episodes, recipe: Recipe) -> list[ImitatedStep]:
             return False
         return not (step.transition_type is TransitionType.EXPERT and episode.info.parent_id in present)
 
-    return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field), episode.task)
+    return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field),
+                         episode.task, replayed)
             for episode in episodes for step in episode.steps if imitated(episode, step)]
 
 
 def training_steps(split: Split, recipe: Recipe) -> list[ImitatedStep]:
     """The actor's training steps: the split's, then its replay's steps of `recipe.replay_transitions`."""
     replayed = dataclasses.replace(recipe, transitions=recipe.replay_transitions, expert_steps_once=False)
-    return imitated_steps(split.train, recipe) + imitated_steps(split.replay, replayed)
+    return imitated_steps(split.train, recipe) + imitated_steps(split.replay, replayed, replayed=True)
 
 
 def balance_tasks(items: list, tasks: list[str]) -> list:
@@ -153,6 +155,12 @@ def repeat_corrections(items: list, steps: list[ImitatedStep], times: int) -> li
     return _repeat_where(items, steps, times, lambda s: s.step.transition_type in CORRECTIONS)
 
 
+def repeat_store_steps(items: list, steps: list[ImitatedStep], times: int) -> list:
+    """`items` (one per entry of `steps`) with each of the store's own steps (not the replay's)
+    `times` times in all (as references): a few real demos beside a large replayed sim store."""
+    return _repeat_where(items, steps, times, lambda s: not s.replayed)
+
+
 def _released(step: ImitatedStep, sample):
     step.step.images.release()  # the sample keeps what it needs of the images
     return sample
@@ -169,13 +177,19 @@ def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorS
             for s in steps]
 
 
-def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
+def stage_two_steps(steps: list[ImitatedStep], config: ActorConfig) -> list[ImitatedStep]:
+    """The steps a two-stage `config`'s second stage refines."""
+    return [s for s in steps if refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)]
+
+
+def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig, store_repeats: int = 1) -> list[ActorSample]:
     """Stage-two samples of a two-stage `config`: crops around the labelled position of the steps
-    its stage two refines."""
-    steps = [s for s in steps if refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)]
-    crops = (_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
-                                           config.bounds, config.stage_two, training=True)) for s in steps)
-    return [c for c in crops if c is not None]
+    its stage two refines, each of the store's own `store_repeats` times (as references)."""
+    steps = stage_two_steps(steps, config)
+    crops = [_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
+                                           config.bounds, config.stage_two, training=True)) for s in steps]
+    kept = [(c, s) for c, s in zip(crops, steps) if c is not None]
+    return repeat_store_steps([c for c, _ in kept], [s for _, s in kept], store_repeats)
 
 
 def scene_object_names(episodes) -> tuple[str, ...]:

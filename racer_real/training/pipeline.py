@@ -27,7 +27,7 @@ import torch
 from racer_real.actor.checkpoint import (CONFIG, STAGE_TWO_DIR, load_checkpoint, load_config, load_train_state,
                                          save_checkpoint, save_config)
 from racer_real.actor.config import ActorConfig
-from racer_real.actor.data import ActorSample, refined_by_stage_two
+from racer_real.actor.data import ActorSample
 from racer_real.actor.language import build_language_encoder
 from racer_real.actor.optim import build_optimizer, warmup_cosine
 from racer_real.actor.policy import ActorPolicy
@@ -36,8 +36,9 @@ from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     repeat_corrections, repeat_far_targets, repeat_help, scene_object_names,
-                                     stage_two_samples, supervisor_samples, training_steps)
+                                     repeat_corrections, repeat_far_targets, repeat_help, repeat_store_steps,
+                                     scene_object_names, stage_two_samples, stage_two_steps, supervisor_samples,
+                                     training_steps)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -82,6 +83,9 @@ class ActorData:
         """`build` from steps already chosen (the clouds of steps first counted without them)."""
         train = actor_samples(train_steps, config) if samples else list(train_steps)  # steps stand in to count
         tasks, steps = [s.task for s in train_steps], train_steps
+        if recipe.store_repeats > 1:
+            repeat = functools.partial(repeat_store_steps, steps=steps, times=recipe.store_repeats)
+            train, tasks, steps = repeat(train), repeat(tasks), repeat(steps)
         if recipe.recovery_repeats > 1:
             repeat = functools.partial(repeat_corrections, steps=steps, times=recipe.recovery_repeats)
             train, tasks, steps = repeat(train), repeat(tasks), repeat(steps)
@@ -230,9 +234,8 @@ def _with_epochs(config: ActorConfig, recipe: Recipe, data: ActorData) -> ActorC
 
     two = None
     if config.stage_two is not None:
-        refined = sum(refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)
-                      for s in data.train_steps)
-        two = epochs(config.stage_two, refined)
+        refined = stage_two_steps(data.train_steps, config)
+        two = epochs(config.stage_two, len(repeat_store_steps(refined, refined, recipe.store_repeats)))
     return dataclasses.replace(epochs(config, data.train_count), stage_two=two)
 
 
@@ -293,9 +296,9 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
         samples = data.train if index == 0 else None
         for stop in stops:
             if samples is None:  # built only when stage two trains: a cloud per step at its finer voxel
-                # (each step once: repeating the far approaches and balancing the tasks as stage one
-                # does measured worse at 3000 steps, docs/training.md)
-                samples = stage_two_samples(data.train_steps, config)
+                # (each step once, the store's own `store_repeats` times: repeating the far approaches
+                # and balancing the tasks as stage one does measured worse at 3000 steps, docs/training.md)
+                samples = stage_two_samples(data.train_steps, config, recipe.store_repeats)
             result = train_actor(stage_config, samples, directory, language_encoder=encoder, resume=True,
                                  stop_after=stop, progress=progress)
             losses.extend(result.losses)

@@ -65,6 +65,9 @@ class Recipe:
     # steps (never its validation). Fine-tuning a sim actor on a few real demos alone unlearns what
     # only its sim data taught, e.g. the corrections from its own misses; replaying those keeps it.
     replay_transitions: tuple[str, ...] = ("recovery", "intermediate")
+    # With --replay: each of the store's own steps (both stages' samples) this many times per epoch,
+    # before balancing, so ~140 real approach crops are not drowned by thousands of replayed sim ones.
+    store_repeats: int = 1
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1
@@ -93,9 +96,9 @@ class Recipe:
         if not 0 <= self.validation_fraction < 1 or self.actor_epochs < 0:
             raise ConfigError("validation_fraction must lie in [0, 1) and actor_epochs be >= 0")
         if min(self.validate_every, self.validation_samples, self.supervisor_help_repeats, self.far_target_repeats,
-               self.recovery_repeats) < 1:
-            raise ConfigError("validate_every, validation_samples, supervisor_help_repeats, far_target_repeats and "
-                              "recovery_repeats must be >= 1")
+               self.recovery_repeats, self.store_repeats) < 1:
+            raise ConfigError("validate_every, validation_samples, supervisor_help_repeats, far_target_repeats, "
+                              "recovery_repeats and store_repeats must be >= 1")
         if self.far_target_m <= 0:
             raise ConfigError(f"far_target_m must be > 0 metres, got {self.far_target_m}")
         if min(self.supervisor_validation_samples, self.torch_threads, self.supervisor_image_px) < 0:

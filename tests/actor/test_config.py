@@ -58,6 +58,8 @@ TWO_STAGE_YAML = "stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper
     ("refine_open_approaches_m: 0.08\n", "", "are keys of stage_two"),
     ("", "  refine_open_approaches_m: -0.08\n", "refine_open_approaches_m must be >= 0"),
     ("", "  refine_max_tilt_deg: 200\n", "refine_max_tilt_deg must be in"),
+    ("refine_closed_moves: true\n", "", "are keys of stage_two"),
+    ("", "  refine_closed_moves: true\n", "refine_closed_moves adds the closed gripper's moves"),
 ])
 def test_a_bad_stage_two_says_what_is_wrong(tmp_path, before, inside, error):
     path = tmp_path / "two.yaml"

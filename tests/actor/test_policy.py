@@ -141,6 +141,19 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two_or_one_of_t
             observation, "g", "i")
         assert np.allclose(answer.position, expected_answer.position) and np.allclose(
             answer.quat_xyzw, expected_answer.quat_xyzw)
+    # With refine_closed_moves the carry is refined too, its position only: the grasp set the yaw.
+    two = dataclasses.replace(config.stage_two, refine_open_approaches_m=across * 2, refine_closed_moves=True)
+    closed = ActorPolicy(dataclasses.replace(config, stage_two=two), first, minilm, stage_two=second)
+    crop = stage_two_sample(carrying, "g", "i", carried, carried.position, config.bounds, config.stage_two,
+                            training=False)
+    with torch.no_grad():
+        out = second(**inputs.model_inputs(collate([crop], config.stage_two.max_points, with_targets=False)))
+    fine = inputs.waypoints(out)[0].position + np.clip(carried.position, config.bounds.lower, config.bounds.upper)
+    answer = closed.predict(carrying, "g", "i")
+    assert np.allclose(answer.position, fine, atol=1e-5) and not np.allclose(fine, carried.position, atol=1e-4)
+    assert np.array_equal(answer.quat_xyzw, carried.quat_xyzw)
+    far = closed.predict(obs, "g", "i")  # the open gripper's step is no approach this far: stage one's
+    assert np.allclose(far.position, coarse.position) and np.allclose(far.quat_xyzw, coarse.quat_xyzw)
     # Test-time augmentation of stage two's crop: its copies count, one observation gives one answer.
     voted = ActorPolicy(config, first, minilm, stage_two=second, stage_two_augmentations=5)
     answer = voted.predict(obs, "g", "i")

@@ -42,6 +42,7 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     assert sum(t["successes"] for t in result["tasks"].values()) >= 3  # the expert, through the real loop
     records = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
     assert all("catastrophe" in r and r["catastrophe"] is None for r in records)  # the expert ruins no scene
+    assert all(isinstance(r["end_gripper_open"], bool) for r in records)
     assert "| EXPERT |" in (out / "results.md").read_text()
     assert (out / "results.png").stat().st_size > 5_000 and result["videos"]
     # A rerun finds every episode done and recomputes the same table.
@@ -73,6 +74,19 @@ def test_the_table_says_how_often_the_told_keyframe_is_reached_first_try_and_aft
     table = markdown_table(summary, ("open_drawer",))
     assert "keyframe reached: first try / after a miss" in table
     assert "| 75% / 10% |" in table and "| – / – |" in table
+    assert "failed with the gripper" not in table  # records without the arm's end state: no column
+
+
+def test_the_table_counts_failures_by_the_gripper_they_ended_with():
+    def record(index, success, end_open):
+        return {"variant": "RACER", "task": "pick_and_place_fruit", "seed_group": 0, "index": index,
+                "goal_change": False, "success": success, "motions": 5, "interventions": 0, "reach": None,
+                "end_gripper_open": end_open}
+    records = [record(0, True, True), record(1, False, True), record(2, False, False), record(3, False, False)]
+    summary = summarise(records)
+    assert summary["RACER"]["average"]["failed_gripper"] == {"open": 1, "closed": 2}  # the success is not counted
+    table = markdown_table(summary, ("pick_and_place_fruit",))
+    assert "failed with the gripper open / closed |" in table and table.splitlines()[2].endswith("| 1 / 2 |")
 
 
 def test_calls_for_help_are_scored_against_the_twins_ground_truth():

@@ -129,9 +129,10 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     # home -> above the cube is one; the descents and grasps are not, nor a closed gripper's moves
     assert 0 < len(approaches) < len(steps)
 
-    def stage_two(refine_m, tilt_deg=180.0):
+    def stage_two(refine_m, tilt_deg=180.0, closed=False):
         two = dataclasses.replace(config, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
-                                  refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg)
+                                  refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg,
+                                  refine_closed_moves=closed)
         return dataclasses.replace(config, stage_two=two)
 
     every = stage_two_samples(steps, stage_two(0.0))
@@ -143,6 +144,10 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     carrying = dataclasses.replace(approaches[0], step=dataclasses.replace(approaches[0].step, gripper_open=False))
     assert stage_two_samples([carrying], stage_two(0.08)) == []
     assert len(stage_two_samples([carrying], stage_two(0.0))) == 1
+    # With refine_closed_moves every move of a closed gripper is stage two's too (carries, presses).
+    assert len(stage_two_samples([carrying], stage_two(0.08, closed=True))) == 1
+    assert len(stage_two_samples(steps, stage_two(0.08, closed=True))) == len(approaches)  # the test store's
+    # steps all start open (touch and grasp the cube): the descents and grasps are still not refined
     # Pointing down (these grasps) it is a top-down grasp; the same approach turned to the side is not.
     side = Waypoint(position=approaches[0].action.position, quat_xyzw=(0.5, 0.5, 0.5, 0.5), gripper_open=True,
                     ignore_collision=False)  # the gripper's +Z along base +x, towards a cabinet
@@ -176,6 +181,46 @@ def test_a_replay_store_adds_its_corrections_to_training_only(store, tmp_path):
         s.action is not None and s.transition_type is TransitionType.EXPERT for e in split.replay for s in e.steps)
     with pytest.raises(ConfigError, match="transition 'perturbation' cannot be imitated"):
         load_recipe(write_recipe(tmp_path, "replay_bad", replay_transitions=["perturbation"]))
+
+
+def test_store_repeats_repeat_the_stores_own_steps_not_the_replays(store, tmp_path):
+    """Few real demos beside a large replayed sim store: each own step (stage one's samples, stage
+    two's crops, and the epochs counted over them) comes up `store_repeats` times, the replay's once."""
+    import dataclasses
+    import math
+
+    from racer_real.errors import ConfigError
+    from racer_real.training.data import load_split, stage_two_samples, stage_two_steps
+    from racer_real.training.pipeline import ActorData, _with_epochs
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    once = load_recipe(write_recipe(tmp_path, "own_once", actor_epochs=2.0, replay_transitions=["expert"]))
+    thrice = load_recipe(write_recipe(tmp_path, "own_thrice", actor_epochs=2.0, replay_transitions=["expert"],
+                                      store_repeats=3))
+    split = load_split(store, once, replay_path=store)
+    plain = ActorData.build(split, once.actor(), once, samples=False)
+    repeated = ActorData.build(split, thrice.actor(), thrice)
+    own = sum(not s.replayed for s in plain.train_steps)
+    assert 0 < own < len(plain.train_steps) and plain.train_count == len(plain.train_steps)
+    assert repeated.train_count == len(repeated.train) == plain.train_count + 2 * own
+    unique = list({id(t): t for t in repeated.train}.values())  # one sample per step, in step order
+    assert [sum(t is u for t in repeated.train) for u in unique] == [1 if s.replayed else 3
+                                                                     for s in repeated.train_steps]
+
+    one = once.actor()
+    two = dataclasses.replace(one, stage_two=dataclasses.replace(one, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
+                                                                 refine_open_approaches_m=0.08))
+    refined = stage_two_steps(plain.train_steps, two)
+    own_refined = sum(not s.replayed for s in refined)
+    assert 0 < own_refined < len(refined)
+    crops = stage_two_samples(list(refined), two, store_repeats=3)
+    assert len(crops) == len(refined) + 2 * own_refined and len({id(c) for c in crops}) == len(refined)
+    batch = two.stage_two.train.batch_size
+    assert _with_epochs(two, thrice, repeated).stage_two.train.steps == math.ceil(2 * len(crops) / batch)
+    with pytest.raises(ConfigError, match="store_repeats must be >= 1"):
+        load_recipe(write_recipe(tmp_path, "own_none", store_repeats=0))
 
 
 def test_actor_epochs_count_each_stages_own_samples(store, tmp_path):

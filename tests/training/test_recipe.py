@@ -18,7 +18,8 @@ DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recove
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
               "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
-              "actor_approach_yaw_colour", "finetune_dagger_gentle_two")
+              "actor_approach_yaw_colour", "finetune_dagger_gentle_two", "actor_refine_closed_colour",
+              "finetune_dagger_closed", "finetune_dagger_mix_two")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
@@ -92,6 +93,15 @@ def test_the_colour_jittered_dagger_recipes_differ_from_the_measured_ones_in_col
                        for n in ("actor_approach_yaw", "actor_approach_yaw_colour"))
     assert dataclasses.replace(yaw_colour, stage_two=None) == dagger_colour.actor()
     assert yaw_colour.stage_two == jittered(yaw.stage_two)
+    # The closed moves' stage two: the same first stage (a copy of its checkpoint trains stage two only)
+    closed = load_recipe(TRAINING_DIR / "actor_refine_closed_colour.yaml").actor()
+    assert dataclasses.replace(closed, stage_two=None) == dagger_colour.actor() and closed.stage_two.refine_closed_moves
+    assert dataclasses.replace(closed.stage_two, refine_closed_moves=False,
+                               train=yaw_colour.stage_two.train) == yaw_colour.stage_two
+    tune, tune_closed = (load_recipe(TRAINING_DIR / f"{n}.yaml").actor() for n in ("finetune_dagger",
+                                                                                   "finetune_dagger_closed"))
+    assert dataclasses.replace(tune_closed, stage_two=None) == dataclasses.replace(tune, stage_two=None)
+    assert tune_closed.stage_two == dataclasses.replace(tune.stage_two, refine_closed_moves=True)
 
 
 def test_paper_recipes_carry_the_papers_numbers():
