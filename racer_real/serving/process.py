@@ -30,10 +30,22 @@ def spawn_serve(checkpoint: str | Path, endpoint: str, *extra: str, timeout_s: f
         if line.startswith("ready"):
             return proc
         if not line and proc.poll() is not None:
-            detail = proc.stderr.read() if stderr is subprocess.PIPE else ""
-            raise RacerError(f"serve --checkpoint {checkpoint} exited with {proc.returncode} {detail}".strip())
+            raise RacerError(f"serve --checkpoint {checkpoint} exited with {proc.returncode} "
+                             f"{_stderr_tail(proc, stderr)}".strip())
     proc.kill()
     raise RacerError(f"serve --checkpoint {checkpoint} did not get ready within {timeout_s} s")
+
+
+def _stderr_tail(proc: subprocess.Popen, stderr) -> str:
+    """What the dead server said: its piped stderr, or the last lines of the file it wrote to."""
+    if stderr is subprocess.PIPE:
+        return proc.stderr.read()
+    name = getattr(stderr, "name", None)
+    if not isinstance(name, str) or not Path(name).is_file():
+        return ""
+    stderr.flush()
+    lines = [line for line in Path(name).read_text(errors="replace").splitlines() if line.strip()]
+    return "\n".join(lines[-5:]) + f"\n(its log: {name})"
 
 
 def stop_serve(proc: subprocess.Popen, graceful: bool = False, timeout_s: float = 20.0) -> None:

@@ -60,6 +60,16 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     assert json.loads(result_json.read_text())["errors"] == 0
 
 
+def test_a_server_that_cannot_start_says_why_and_where_its_log_is(tmp_path):
+    from racer_real.errors import RacerError
+    from racer_real.evaluate import start_server
+
+    (tmp_path / "ckpt").mkdir()
+    (tmp_path / "ckpt" / "backend.yaml").write_text("kind: nonsense\n")
+    with pytest.raises(RacerError, match=r"exited with 2 .*unknown backend kind 'nonsense'.*\n\(its log: .*serve\.log\)"):
+        start_server(tmp_path / "ckpt", tmp_path / "logs" / "serve.log")
+
+
 def test_the_table_says_how_often_the_told_keyframe_is_reached_first_try_and_after_a_miss():
     def record(variant, index, success, reach):
         return {"variant": variant, "task": "open_drawer", "seed_group": 0, "index": index, "goal_change": False,
