@@ -66,7 +66,8 @@ def test_a_server_that_cannot_start_says_why_and_where_its_log_is(tmp_path):
 
     (tmp_path / "ckpt").mkdir()
     (tmp_path / "ckpt" / "backend.yaml").write_text("kind: nonsense\n")
-    with pytest.raises(RacerError, match=r"exited with 2 .*unknown backend kind 'nonsense'.*\n\(its log: .*serve\.log\)"):
+    said = r"exited with 2 .*unknown backend kind 'nonsense'.*\n\(its log: .*serve\.log\)"
+    with pytest.raises(RacerError, match=said):
         start_server(tmp_path / "ckpt", tmp_path / "logs" / "serve.log")
 
 
