@@ -43,7 +43,6 @@ def _stderr_tail(proc: subprocess.Popen, stderr) -> str:
     name = getattr(stderr, "name", None)
     if not isinstance(name, str) or not Path(name).is_file():
         return ""
-    stderr.flush()
     lines = [line for line in Path(name).read_text(errors="replace").splitlines() if line.strip()]
     return "\n".join(lines[-5:]) + f"\n(its log: {name})"
 

@@ -2,6 +2,8 @@
 backend and answer a step; `--scratch` trains the same recipe from random weights."""
 
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,8 +49,9 @@ def test_finetune_from_sim_starts_from_the_sim_weights_and_serves(sim_checkpoint
                           supervisor_overrides={**CI_SUPERVISOR,
                                                 "lora": {"enabled": True, "r": 4, "alpha": 8}})
     out = tmp_path / "ft"
-    sim_backend = (sim / "backend.yaml").read_text()
-    (sim / "backend.yaml").write_text(sim_backend + "actor_augmentations: 3\n")  # how the sim one was served
+    sim = Path(shutil.copytree(sim, tmp_path / "sim"))  # the module's sim checkpoint stays as it was
+    with open(sim / "backend.yaml", "a") as backend:
+        backend.write("actor_augmentations: 3\n")  # how the sim one was served
     args = ["--from-sim", str(sim), str(store), "--out", str(out), "--recipe", str(recipe), "--no-progress"]
     assert finetune_cmd.main(args + ["--stop-after", "0"]) == 0  # only seeds step 0
     seeded, pretrained = load_file(out / "actor/model.safetensors"), load_file(sim / "actor/model.safetensors")
@@ -87,7 +90,6 @@ def test_finetune_from_sim_starts_from_the_sim_weights_and_serves(sim_checkpoint
     assert finetune_cmd.main(args) == 0  # finished: trains nothing, and keeps the edited settings
     again = load_backend(out)
     assert not again.actor.least_turn and again.supervisor.help_bias == 2.5 and again.actor.augmentations == 3
-    (sim / "backend.yaml").write_text(sim_backend)
 
 
 def test_scratch_trains_the_same_recipe_from_random_weights(sim_checkpoint, store, tmp_path):
