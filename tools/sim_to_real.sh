@@ -9,6 +9,10 @@
 # --colour: the DAgger actor trained with colour jitter (training/actor_dagger_colour.yaml and
 # actor_approach_yaw_colour.yaml) in runs/dagger_colour*, fine-tuned into runs/ft_colour, evaluated into
 # out/sim_to_real_colour; the demos, rollouts, real15 and the scratch run are shared with the plain one.
+# Then ft_colour's stage two again on the real crops half and half with the sim ones (runs/ft_s2mix,
+# finetune_dagger_mix_two.yaml) and a refiner of the presses beside it (runs/dagger_colour_presses,
+# runs/ft_presses: actor_refine_presses_colour.yaml, finetune_dagger_presses.yaml), both evaluated
+# into out/sim_to_real_colour_presses (about an hour more).
 #
 # About 4 hours on a 2-core VM. One stage at a time: the recipes train on both cores (torch_threads: 2,
 # whose OpenMP threads spin-wait beside another busy process), the recorders run one per core.
@@ -101,6 +105,16 @@ stage_two() {
     --no-progress
 }
 
+# finetune_on_copy FROM SIM RECIPE OUT [STAGE_DIR...]: runs/OUT, a copy of the finished fine-tune runs/FROM
+# without its actor's STAGE_DIRs, fine-tuned from runs/SIM with RECIPE: only the stages it lacks train.
+finetune_on_copy() {
+  local from=$1 sim=$2 recipe=$3 out=$4; shift 4
+  rm -rf "runs/$out" && cp -r "runs/$from" "runs/$out"
+  for stage_dir in "$@"; do rm -rf "runs/$out/actor/$stage_dir"; done
+  $py.finetune --from-sim "runs/$sim" data/real15 --replay data/cv1320 --out "runs/$out" \
+    --recipe "$main/training/$recipe.yaml" --part actor --no-progress
+}
+
 # 540 of demos800's demos (a store of symlinks), rolled out with ay2_pose's own mistakes.
 dagger540() {
   rm -rf data/dg_src && mkdir data/dg_src && cp data/demos800/store.json data/dg_src/
@@ -118,7 +132,8 @@ dg800() {
 }
 
 export main work log py
-export -f stage side_by_side serve_as_measured demos800 variations_of_seed cv1320 real15 stage_two dagger540 dg800
+export -f stage side_by_side serve_as_measured demos800 variations_of_seed cv1320 real15 stage_two finetune_on_copy \
+  dagger540 dg800
 echo "sim_to_real${variant}: $work (main: $main), $(nproc) cores"
 stage demos800 demos800
 side_by_side "stage variations_s0 variations_of_seed 0" "stage variations_s1 variations_of_seed 1"
@@ -147,4 +162,15 @@ results=out/sim_to_real$variant
 stage evaluate$variant $py.evaluate --checkpoint sim_only=runs/$pose --checkpoint scratch=runs/scratch_dagger \
   --checkpoint from_sim=runs/$ft --task all --episodes 20 --seeds 0 --goal-change-fraction 0 \
   --domain real --instructions oracle --workers 2 --out $results --json $results/result.json
+cat $results/results.md
+[[ -n $variant ]] || exit 0
+# The colour chain's two later steps (docs/training.md, "Two refiners"): stage two half and half with the
+# sim crops, then a refiner of the presses beside it, each on a copy of the run before.
+stage ft_s2mix finetune_on_copy ft_colour dagger_colour_two finetune_dagger_mix_two ft_s2mix stage_two
+stage dagger_colour_presses stage_two dagger_colour_two dagger_colour_presses actor_refine_presses_colour
+stage ft_presses finetune_on_copy ft_s2mix dagger_colour_presses finetune_dagger_presses ft_presses
+results=out/sim_to_real_colour_presses
+stage evaluate_presses $py.evaluate --checkpoint mix_two=runs/ft_s2mix --checkpoint presses=runs/ft_presses \
+  --task all --episodes 20 --seeds 0 --goal-change-fraction 0 --domain real --instructions oracle --workers 2 \
+  --out $results --json $results/result.json
 cat $results/results.md

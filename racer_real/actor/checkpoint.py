@@ -1,6 +1,7 @@
 """Actor checkpoints: a folder with `model.safetensors` (weights, exact), `config.yaml` (the
 ActorConfig) and, while training, `train_state.pt` (optimizer, schedule, step) for resuming.
-A two-stage actor keeps its second stage's checkpoint, of the same form, in `stage_two/`.
+A two-stage actor keeps each second stage's checkpoint, of the same form, in a folder named by its
+config key (`stage_two/`, `stage_two_closed/`).
 
 Each file is written atomically; the step is recorded in both the weights' metadata and the
 train state, and a mismatch (a crash between the two writes) is refused on resume.
@@ -21,7 +22,6 @@ from racer_real.config import atomic_write_bytes, atomic_write_text, load_datacl
 from racer_real.errors import ConfigError
 
 WEIGHTS, CONFIG, TRAIN_STATE = "model.safetensors", "config.yaml", "train_state.pt"
-STAGE_TWO_DIR = "stage_two"  # a two-stage actor's second checkpoint, inside the first one's folder
 
 
 def save_config(directory: str | Path, config: ActorConfig) -> None:

@@ -22,6 +22,7 @@ OPTIMIZERS = ("adamw", "lamb")
 # What a two-stage actor's second stage answers when served (ActorPolicy, backend.yaml): the pose
 # (RVT-2), or only the position or only the rotation, the other staying stage one's.
 STAGE_TWO_ANSWERS = ("pose", "position", "rotation")
+REFINER_KEYS = ("stage_two", "stage_two_closed")  # ActorConfig's second stages, in training order
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -136,6 +137,15 @@ class ActorConfig:
     # Measured in the real domain: buttons 12 -> 18 of 20, but fruit 7 -> 4 and shelf 8 -> 3 (the
     # shared stage two's approach yaw got worse; docs/training.md).
     refine_closed_moves: bool = False
+    # Stage two only, with refine_closed_moves, > 0: only the closed moves whose fingers stand closer
+    # than this: an empty gripper's presses (its width 0-2 mm), not the carries of a held object
+    # (a drawer handle 12 mm, fruit 32-59, shelf items 44-50). 0: every closed move.
+    refine_closed_below_width_m: float = 0.0
+    # A second refiner beside stage_two, of the same form, for the closed gripper's moves: each closed
+    # move its own keys pick (refine_closed_moves, refine_closed_below_width_m) is its, every other
+    # step stays stage_two's. One stage two refining both approaches and presses lost the approaches'
+    # yaw (docs/training.md); two keep each to its own crops. None: stage_two refines alone.
+    stage_two_closed: ActorConfig | None = None
 
     def __post_init__(self):
         if not self.views or len(set(self.views)) != len(self.views):
@@ -167,20 +177,27 @@ class ActorConfig:
         if not 0 <= self.refine_max_tilt_deg <= 180:
             raise ConfigError(f"refine_max_tilt_deg must be in [0, 180] degrees (180 = any), "
                               f"got {self.refine_max_tilt_deg}")
-        if (self.refine_open_approaches_m > 0 or self.refine_max_tilt_deg < 180 or self.refine_closed_moves) \
-                and self.stage_two is not None:
-            raise ConfigError("refine_open_approaches_m, refine_max_tilt_deg and refine_closed_moves are keys of "
-                              "stage_two (what the second stage refines), not of the first stage: move them under "
-                              "stage_two")
+        if self.refine_closed_below_width_m < 0:
+            raise ConfigError(f"refine_closed_below_width_m must be >= 0 metres (0 = any width), "
+                              f"got {self.refine_closed_below_width_m}")
+        refines = (self.refine_open_approaches_m > 0 or self.refine_max_tilt_deg < 180 or self.refine_closed_moves
+                   or self.refine_closed_below_width_m > 0)
+        if refines and (self.stage_two is not None or self.stage_two_closed is not None):
+            raise ConfigError("refine_open_approaches_m, refine_max_tilt_deg, refine_closed_moves and "
+                              "refine_closed_below_width_m are keys of stage_two or stage_two_closed (what a "
+                              "refiner refines), not of the first stage: move them under stage_two")
         if self.refine_closed_moves and self.refine_open_approaches_m <= 0:
             raise ConfigError("refine_closed_moves adds the closed gripper's moves to refine_open_approaches_m's "
                               "approaches; with refine_open_approaches_m 0 stage two refines every step already")
-        if self.stage_two is not None:
-            if self.stage_two.stage_two is not None:
-                raise ConfigError("stage_two cannot have a stage_two of its own: two stages at most")
-            if not all(lo < 0 < hi for lo, hi in zip(self.stage_two.bounds_lower, self.stage_two.bounds_upper)):
-                raise ConfigError("stage_two bounds are relative to the first stage's position and must contain "
-                                  f"the origin, got {self.stage_two.bounds_lower} .. {self.stage_two.bounds_upper}")
+        if self.refine_closed_below_width_m > 0 and not self.refine_closed_moves:
+            raise ConfigError("refine_closed_below_width_m picks among the closed moves refine_closed_moves adds: "
+                              "set refine_closed_moves: true beside it")
+        for key, stage in self.refiners().items():
+            if stage.stage_two is not None or stage.stage_two_closed is not None:
+                raise ConfigError(f"{key} cannot have refiners of its own: two stages at most")
+            if not all(lo < 0 < hi for lo, hi in zip(stage.bounds_lower, stage.bounds_upper)):
+                raise ConfigError(f"{key} bounds are relative to the first stage's position and must contain "
+                                  f"the origin, got {stage.bounds_lower} .. {stage.bounds_upper}")
 
     @property
     def bounds(self) -> SceneBounds:
@@ -192,8 +209,12 @@ class ActorConfig:
 
     @property
     def total_steps(self) -> int:
-        """Training steps of both stages (stage two trains after stage one, on the same count)."""
-        return self.train.steps + (self.stage_two.train.steps if self.stage_two is not None else 0)
+        """Training steps of every stage (each refiner trains after stage one, on the same count)."""
+        return self.train.steps + sum(stage.train.steps for stage in self.refiners().values())
+
+    def refiners(self) -> dict[str, ActorConfig]:
+        """The second stages by key, in training order: stage_two, then stage_two_closed."""
+        return {key: stage for key in REFINER_KEYS if (stage := getattr(self, key)) is not None}
 
 
 PRESETS: dict[str, ActorConfig] = {

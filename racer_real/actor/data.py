@@ -53,13 +53,19 @@ def is_approach(target_position, X_BaseEE, beyond_m: float) -> bool:
     return float(np.linalg.norm(np.asarray(target_position)[:2] - np.asarray(X_BaseEE)[:2, 3])) > beyond_m
 
 
-def refined_by_stage_two(config: ActorConfig, target: Waypoint, X_BaseEE, gripper_open: bool) -> bool:
-    """Whether stage two (`config`, the stage's own) trains on and refines the step to `target`:
+def refined_by_stage_two(config: ActorConfig, target: Waypoint, X_BaseEE, gripper_open: bool,
+                         gripper_width_m: float) -> bool:
+    """Whether a refiner (`config`, the stage's own) trains on and refines the step to `target`:
     every step, or with `refine_open_approaches_m` only an open gripper's approach to the next
-    object (with `refine_closed_moves` also a closed gripper's every move), and with
+    object (with `refine_closed_moves` also a closed gripper's moves, with
+    `refine_closed_below_width_m` only those of fingers closer than it), and with
     `refine_max_tilt_deg` only one pointing (nearly) straight down."""
     beyond_m = config.refine_open_approaches_m
-    chosen = is_approach(target.position, X_BaseEE, beyond_m) if gripper_open else config.refine_closed_moves
+    if gripper_open:
+        chosen = is_approach(target.position, X_BaseEE, beyond_m)
+    else:
+        below_m = config.refine_closed_below_width_m
+        chosen = config.refine_closed_moves and (below_m <= 0 or gripper_width_m < below_m)
     if beyond_m > 0 and not chosen:
         return False
     if config.refine_max_tilt_deg < 180:

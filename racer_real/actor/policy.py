@@ -11,7 +11,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from racer_real.actor.augment import draw_se3, move_points, move_poses, unmove_points
-from racer_real.actor.checkpoint import CONFIG, STAGE_TWO_DIR, load_checkpoint
+from racer_real.actor.checkpoint import CONFIG, load_checkpoint
 from racer_real.actor.config import STAGE_TWO_ANSWERS, ActorConfig
 from racer_real.actor.data import (ActorBatch, collate, refined_by_stage_two, sample_from_observation,
                                    stage_two_centre, stage_two_sample)
@@ -61,25 +61,28 @@ def _request_seed(X_BaseEE: torch.Tensor, text: str) -> int:
 
 class ActorPolicy:
     """Wraps a model, its config and its language encoder (all injected; see `from_checkpoint`), and
-    the second stage's model when `config.stage_two` asks for one."""
+    each second stage's model the config asks for (`stage_two`, `stage_two_closed`)."""
 
     def __init__(self, config: ActorConfig, model: MultiViewTransformer, language: LanguageEncoder,
                  device: str | torch.device = "cpu", stage_two: MultiViewTransformer | None = None,
                  augmentations: int = 1, least_turn: bool = False, stage_two_answers: str = "pose",
-                 stage_two_max_shift_m: float = 0.0, stage_two_augmentations: int = 1):
+                 stage_two_max_shift_m: float = 0.0, stage_two_augmentations: int = 1,
+                 stage_two_closed: MultiViewTransformer | None = None):
         """`augmentations` > 1: test-time augmentation, the answer for the observation as given and for
         `augmentations - 1` copies under the training's SE(3) augmentation, moved back and combined
         (median position, mean rotation); gripper and collision stay the plain answer's.
-        `stage_two_augmentations` > 1: the same for stage two's crops, under stage two's augmentation.
+        `stage_two_augmentations` > 1: the same for each refiner's crops, under its own augmentation.
         `least_turn`: answer each rotation as it is or half a turn about the approach axis, whichever
         is nearer the arm's current orientation; off, the model's own answer.
         `stage_two_answers`: what a two-stage actor's second stage answers, "pose" (position and
         rotation, RVT-2), "position" or "rotation" (the other stays stage one's).
         `stage_two_max_shift_m` > 0: stage two's position stands only within this distance of stage
         one's on every axis (it was trained on crops this far off at most; further is no refinement
-        but a guess from the crop's edge), else stage one's position stays."""
-        if (config.stage_two is None) != (stage_two is None):
-            raise ConfigError("a two-stage actor config needs its stage-two model, and only it takes one")
+        but a guess from the crop's edge), else stage one's position stays. The `stage_two_*` options
+        hold for `stage_two_closed` alike."""
+        for key, given in (("stage_two", stage_two), ("stage_two_closed", stage_two_closed)):
+            if (getattr(config, key) is None) != (given is None):
+                raise ConfigError(f"an actor config with {key} needs its {key} model, and only it takes one")
         if min(augmentations, stage_two_augmentations) < 1:
             raise ConfigError(f"augmentations and stage_two_augmentations must be >= 1 (1 = none), got "
                               f"{augmentations} and {stage_two_augmentations}")
@@ -97,7 +100,10 @@ class ActorPolicy:
         self.model = model.to(self.device).eval()
         self.inputs = ActorInputs(config, language)
         self.stage_two = stage_two.to(self.device).eval() if stage_two is not None else None
-        self.stage_two_inputs = ActorInputs(config.stage_two, language) if stage_two is not None else None
+        self.stage_two_closed = stage_two_closed.to(self.device).eval() if stage_two_closed is not None else None
+        # key -> (its model, its inputs), in training order
+        self.refiners = {key: (getattr(self, key), ActorInputs(stage, language))
+                         for key, stage in config.refiners().items()}
 
     @classmethod
     def from_checkpoint(cls, directory: str | Path, device: str | torch.device = "cpu",
@@ -106,16 +112,17 @@ class ActorPolicy:
                         least_turn: bool = False, stage_two_answers: str = "pose",
                         stage_two_max_shift_m: float = 0.0, stage_two_augmentations: int = 1) -> "ActorPolicy":
         config, model, _ = load_checkpoint(directory, device)
-        stage_two = None
-        if config.stage_two is not None:
-            stage_two_config, stage_two, _ = load_checkpoint(Path(directory) / STAGE_TWO_DIR, device)
-            if stage_two_config != config.stage_two:
-                raise ConfigError(f"{Path(directory) / STAGE_TWO_DIR} holds another stage two than "
+        refiners = {}
+        for key, stage in config.refiners().items():  # each in a folder named by its key
+            stage_config, refiners[key], _ = load_checkpoint(Path(directory) / key, device)
+            if stage_config != stage:
+                raise ConfigError(f"{Path(directory) / key} holds another {key} than "
                                   f"{Path(directory) / CONFIG} names: retrain it")
         language = language or build_language_encoder(config.language_encoder, config.language_model_path,
                                                       config.max_language_tokens, language_cache_dir)
-        return cls(config, model, language, device, stage_two, augmentations, least_turn, stage_two_answers,
-                   stage_two_max_shift_m, stage_two_augmentations)
+        return cls(config, model, language, device, refiners.get("stage_two"), augmentations, least_turn,
+                   stage_two_answers, stage_two_max_shift_m, stage_two_augmentations,
+                   stage_two_closed=refiners.get("stage_two_closed"))
 
     def predict(self, observation: Observation, goal: str, instruction: str) -> Waypoint:
         """The next waypoint for one observation, goal and current instruction."""
@@ -138,7 +145,7 @@ class ActorPolicy:
         waypoints = self.inputs.waypoints(outputs)
         if self.augmentations > 1:
             waypoints = self._augmented(batch, waypoints, self.model, self.inputs, self.augmentations)
-        if self.stage_two is not None:
+        if self.refiners:
             waypoints = self._refine(observations, goals, instructions, waypoints)
         if self.least_turn:
             waypoints = [dataclasses.replace(w, quat_xyzw=least_turn(w.quat_xyzw, o.X_BaseEE[:3, :3]))
@@ -177,31 +184,45 @@ class ActorPolicy:
                                                 quat_xyzw=mean_rotation(w.quat_xyzw, q).as_quat()))
         return combined
 
+    def _refiner_of(self, observation: Observation, waypoint: Waypoint) -> str | None:
+        """The refiner that answers this step: `stage_two_closed` for the closed moves it refines,
+        else `stage_two` for the steps it refines, else none (stage one's answer stands)."""
+        for key in ("stage_two_closed", "stage_two") if not observation.gripper_open else ("stage_two",):
+            stage = getattr(self.config, key)
+            if stage is not None and refined_by_stage_two(stage, waypoint, observation.X_BaseEE,
+                                                          observation.gripper_open, observation.gripper_width_m):
+                return key
+        return None
+
     def _refine(self, observations, goals, instructions, waypoints: list[Waypoint]) -> list[Waypoint]:
-        """Stage two: position and rotation (or the one `stage_two_answers` names) again from a crop
-        around each first-stage position (of the steps it refines: `refined_by_stage_two`)."""
-        c = self.config.stage_two
-        crops = [stage_two_sample(o, g, i, _NO_TARGET, w.position, self.config.bounds, c, training=False)
-                 if refined_by_stage_two(c, w, o.X_BaseEE, o.gripper_open) else None
-                 for o, g, i, w in zip(observations, goals, instructions, waypoints)]
-        todo = [k for k, crop in enumerate(crops) if crop is not None]
-        if not todo:
-            return waypoints
-        batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0), with_targets=False)
-        outputs = self.stage_two(**self.stage_two_inputs.model_inputs(batch, self.device))
-        fine = self.stage_two_inputs.waypoints(outputs)
-        if self.stage_two_augmentations > 1:
-            fine = self._augmented(batch, fine, self.stage_two, self.stage_two_inputs, self.stage_two_augmentations)
+        """Each refiner: position and rotation (or the one `stage_two_answers` names) again from a crop
+        around each first-stage position of the steps it answers (`_refiner_of`)."""
+        owners = [self._refiner_of(o, w) for o, w in zip(observations, waypoints)]
         refined = list(waypoints)
-        for k, f in zip(todo, fine):
-            centre = stage_two_centre(waypoints[k].position, self.config.bounds)
-            fine_position = f.position + centre
-            shift = np.abs(fine_position - waypoints[k].position).max()
-            trusted = self.stage_two_max_shift_m <= 0 or shift <= self.stage_two_max_shift_m
-            position = fine_position if self.stage_two_answers != "rotation" and trusted else waypoints[k].position
-            # a closed gripper's move (refine_closed_moves) keeps stage one's rotation: the grasp's
-            keep_rotation = self.stage_two_answers == "position" or (c.refine_closed_moves
-                                                                      and not observations[k].gripper_open)
-            quat = waypoints[k].quat_xyzw if keep_rotation else f.quat_xyzw
-            refined[k] = dataclasses.replace(waypoints[k], position=position, quat_xyzw=quat)
+        for key, (model, inputs) in self.refiners.items():
+            c = getattr(self.config, key)
+            crops = {k: stage_two_sample(observations[k], goals[k], instructions[k], _NO_TARGET,
+                                         waypoints[k].position, self.config.bounds, c, training=False)
+                     for k, owner in enumerate(owners) if owner == key}
+            todo = [k for k, crop in crops.items() if crop is not None]
+            if not todo:
+                continue
+            batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0),
+                            with_targets=False)
+            fine = inputs.waypoints(model(**inputs.model_inputs(batch, self.device)))
+            if self.stage_two_augmentations > 1:
+                fine = self._augmented(batch, fine, model, inputs, self.stage_two_augmentations)
+            for k, f in zip(todo, fine):
+                refined[k] = self._refined(c, waypoints[k], f, observations[k].gripper_open)
         return refined
+
+    def _refined(self, stage: ActorConfig, coarse: Waypoint, fine: Waypoint, gripper_open: bool) -> Waypoint:
+        """Stage one's `coarse` answer with a refiner's (`stage`'s) `fine` one, relative to its crop."""
+        fine_position = fine.position + stage_two_centre(coarse.position, self.config.bounds)
+        shift = np.abs(fine_position - coarse.position).max()
+        trusted = self.stage_two_max_shift_m <= 0 or shift <= self.stage_two_max_shift_m
+        position = fine_position if self.stage_two_answers != "rotation" and trusted else coarse.position
+        # a closed gripper's move (refine_closed_moves) keeps stage one's rotation: the grasp's
+        keep_rotation = self.stage_two_answers == "position" or (stage.refine_closed_moves and not gripper_open)
+        return dataclasses.replace(coarse, position=position,
+                                   quat_xyzw=coarse.quat_xyzw if keep_rotation else fine.quat_xyzw)

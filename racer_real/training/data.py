@@ -177,17 +177,19 @@ def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorS
             for s in steps]
 
 
-def stage_two_steps(steps: list[ImitatedStep], config: ActorConfig) -> list[ImitatedStep]:
-    """The steps a two-stage `config`'s second stage refines."""
-    return [s for s in steps if refined_by_stage_two(config.stage_two, s.action, s.step.X_BaseEE, s.step.gripper_open)]
+def stage_two_steps(steps: list[ImitatedStep], refiner: ActorConfig) -> list[ImitatedStep]:
+    """The steps a second stage (`refiner`, its own config) trains on."""
+    return [s for s in steps
+            if refined_by_stage_two(refiner, s.action, s.step.X_BaseEE, s.step.gripper_open, s.step.gripper_width_m)]
 
 
-def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig, store_repeats: int = 1) -> list[ActorSample]:
-    """Stage-two samples of a two-stage `config`: crops around the labelled position of the steps
-    its stage two refines, each of the store's own `store_repeats` times (as references)."""
-    steps = stage_two_steps(steps, config)
+def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig, refiner: ActorConfig,
+                      store_repeats: int = 1) -> list[ActorSample]:
+    """Samples of one second stage (`refiner`, one of `config`'s): crops around the labelled position
+    of the steps it trains on, each of the store's own `store_repeats` times (as references)."""
+    steps = stage_two_steps(steps, refiner)
     crops = [_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
-                                           config.bounds, config.stage_two, training=True)) for s in steps]
+                                           config.bounds, refiner, training=True)) for s in steps]
     kept = [(c, s) for c, s in zip(crops, steps) if c is not None]
     return repeat_store_steps([c for c, _ in kept], [s for _, s in kept], store_repeats)
 

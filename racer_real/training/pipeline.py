@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from racer_real.actor.checkpoint import (CONFIG, STAGE_TWO_DIR, load_checkpoint, load_config, load_train_state,
+from racer_real.actor.checkpoint import (CONFIG, load_checkpoint, load_config, load_train_state,
                                          save_checkpoint, save_config)
-from racer_real.actor.config import ActorConfig
+from racer_real.actor.config import REFINER_KEYS, ActorConfig
 from racer_real.actor.data import ActorSample
 from racer_real.actor.language import build_language_encoder
 from racer_real.actor.optim import build_optimizer, warmup_cosine
@@ -213,16 +213,16 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
 
 
 def _actor_on_disk(out: RacerCheckpoint) -> dict:
-    """The actor's progress in `out` (both stages) without training it (--part supervisor)."""
-    states = (load_train_state(out.actor_dir), load_train_state(out.actor_dir / STAGE_TWO_DIR))
+    """The actor's progress in `out` (every stage) without training it (--part supervisor)."""
+    states = [load_train_state(out.actor_dir / key) for key in ("", *REFINER_KEYS)]
     step = sum(int(state["step"]) for state in states if state is not None)
     return {"start": step, "step": step, "wall_s": 0.0, "metrics": {}}
 
 
 def _with_epochs(config: ActorConfig, recipe: Recipe, data: ActorData) -> ActorConfig:
     """Each stage's steps for `recipe.actor_epochs` passes over its own samples: stage one's
-    (repeated and balanced), and the steps stage two refines (a two-stage actor's second stage
-    crops those only, once each: for the approach refiner a fifth of the steps)."""
+    (repeated and balanced), and the steps each second stage refines (it crops those only, once
+    each: for the approach refiner a fifth of the steps)."""
     if recipe.actor_epochs <= 0:
         return config
     world = int(os.environ.get("WORLD_SIZE", "1"))
@@ -232,11 +232,11 @@ def _with_epochs(config: ActorConfig, recipe: Recipe, data: ActorData) -> ActorC
         train = dataclasses.replace(stage.train, steps=steps, warmup_steps=min(stage.train.warmup_steps, steps // 4))
         return dataclasses.replace(stage, train=train)
 
-    two = None
-    if config.stage_two is not None:
-        refined = stage_two_steps(data.train_steps, config)
-        two = epochs(config.stage_two, len(repeat_store_steps(refined, refined, recipe.store_repeats)))
-    return dataclasses.replace(epochs(config, data.train_count), stage_two=two)
+    refiners = {}
+    for key, refiner in config.refiners().items():
+        refined = stage_two_steps(data.train_steps, refiner)
+        refiners[key] = epochs(refiner, len(repeat_store_steps(refined, refined, recipe.store_repeats)))
+    return dataclasses.replace(epochs(config, data.train_count), **refiners)
 
 
 def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
@@ -252,32 +252,32 @@ def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
 
 
 def _adopt_stage_one(config: ActorConfig, actor_dir: Path) -> None:
-    """An actor in `actor_dir` trained with exactly this stage one's config, and no second stage yet,
-    becomes this run's stage one (its config now names this recipe's stage two), so only stage two
-    trains: a copy of a trained actor's folder gets its second stage, or a new one once the old
-    `stage_two/` folder is removed, without retraining the first."""
-    if not (actor_dir / CONFIG).is_file() or (actor_dir / STAGE_TWO_DIR / CONFIG).is_file():
+    """An actor in `actor_dir` trained with exactly this config but for the second stages it has no
+    folder of yet becomes this run's (its config now names this recipe's), so only those train: a
+    copy of a trained actor's folder gets a second stage, or a new one once the old folder (e.g.
+    `stage_two/`) is removed, without retraining the rest."""
+    if not (actor_dir / CONFIG).is_file():
         return
     saved = load_config(actor_dir)
-    if saved.stage_two != config.stage_two and saved == dataclasses.replace(config, stage_two=saved.stage_two):
+    untrained = {key: getattr(saved, key) for key in REFINER_KEYS if not (actor_dir / key / CONFIG).is_file()}
+    if untrained and saved != config and saved == dataclasses.replace(config, **untrained):
         save_config(actor_dir, config)
-        logger.info("%s holds this recipe's stage one: keeping it, training stage two on top", actor_dir)
+        logger.info("%s holds this recipe's other stages: keeping them, training %s on top", actor_dir,
+                    " and ".join(key for key in untrained if getattr(config, key) is not None))
 
 
 def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: RacerCheckpoint, sim, stop_after,
                  progress):
-    """Stage one, then a two-stage actor's stage two, on one step count (stage two's follow stage one's)."""
-    stages = [(config, out.actor_dir)]
-    if config.stage_two is not None:
-        stages.append((config.stage_two, out.actor_dir / STAGE_TWO_DIR))
-        if _rank() == 0:
-            _adopt_stage_one(config, out.actor_dir)
-    states = [load_train_state(directory) for _, directory in stages]
+    """Stage one, then each second stage, on one step count (each stage's steps follow the last's)."""
+    refiners = config.refiners()
+    stages = [("", config), *refiners.items()]  # (folder inside the actor's, config)
+    if refiners and _rank() == 0:
+        _adopt_stage_one(config, out.actor_dir)
+    states = [load_train_state(out.actor_dir / key) for key, _ in stages]
     if sim is not None and _rank() == 0:
-        sources = (sim.actor_dir, sim.actor_dir / STAGE_TWO_DIR)
-        for (stage_config, directory), state, source in zip(stages, states, sources):
-            if state is None and (source / CONFIG).is_file():
-                _seed_from_sim(source, stage_config, directory)
+        for (key, stage_config), state in zip(stages, states):
+            if state is None and (sim.actor_dir / key / CONFIG).is_file():
+                _seed_from_sim(sim.actor_dir / key, stage_config, out.actor_dir / key)
     if int(os.environ.get("WORLD_SIZE", "1")) > 1 and torch.distributed.is_initialized():
         torch.distributed.barrier()
     stage_steps = [0 if state is None else int(state["step"]) for state in states]
@@ -288,17 +288,18 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
     history = json.loads(history_path.read_text()) if history_path.is_file() and start > 0 else []
     encoder = build_language_encoder(config.language_encoder, config.language_model_path, config.max_language_tokens)
     t0, losses, step, offset = time.perf_counter(), [], start, 0
-    for index, (stage_config, directory) in enumerate(stages):
+    for index, (key, stage_config) in enumerate(stages):
+        directory = out.actor_dir / key
         stage_end = min(stage_config.train.steps, end - offset)
         stops = sorted({b - offset for b in range(recipe.validate_every, end, recipe.validate_every)
                         if stage_steps[index] < b - offset < stage_end}
                        | ({stage_end} if stage_end > stage_steps[index] else set()))
         samples = data.train if index == 0 else None
         for stop in stops:
-            if samples is None:  # built only when stage two trains: a cloud per step at its finer voxel
+            if samples is None:  # built only when a second stage trains: a cloud per step at its finer voxel
                 # (each step once, the store's own `store_repeats` times: repeating the far approaches
                 # and balancing the tasks as stage one does measured worse at 3000 steps, docs/training.md)
-                samples = stage_two_samples(data.train_steps, config, recipe.store_repeats)
+                samples = stage_two_samples(data.train_steps, config, stage_config, recipe.store_repeats)
             result = train_actor(stage_config, samples, directory, language_encoder=encoder, resume=True,
                                  stop_after=stop, progress=progress)
             losses.extend(result.losses)
@@ -307,10 +308,9 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
                 device = next(result.model.parameters()).device
                 if index == 0:
                     metrics = validate_actor(result.model, config, encoder, data.val, device)
-                else:  # the whole actor, as served: stage one's answer refined by this stage two
-                    policy = ActorPolicy(config, load_checkpoint(out.actor_dir, device)[1], encoder, device,
-                                         stage_two=result.model)
-                    metrics = validate_policy(policy, data.val_steps)
+                else:  # the actor as served so far: stage one's answer refined by the stages trained
+                    metrics = validate_policy(_policy_so_far(config, out.actor_dir, key, result.model, encoder,
+                                                             device), data.val_steps)
                 history.append({"step": step, "stage": index + 1, **metrics})
                 atomic_write_text(history_path, json.dumps(history, indent=1))
                 logger.info("actor step %d (stage %d): translation error %.1f mm", step, index + 1,
@@ -324,6 +324,17 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
     if history:
         metrics.update({f"val_{k}": v for k, v in history[-1].items() if k != "step"})
     return {"start": start, "step": step, "wall_s": wall, "metrics": metrics}
+
+
+def _policy_so_far(config: ActorConfig, actor_dir: Path, key: str, model, encoder, device) -> ActorPolicy:
+    """The actor of `config` as far as its second stage `key` (its `model` just trained): the stages
+    after it left out, those before it loaded from `actor_dir`."""
+    keys = list(config.refiners())
+    kept = keys[:keys.index(key) + 1]
+    partial = dataclasses.replace(config, **{k: None for k in keys if k not in kept})
+    models = {k: load_checkpoint(actor_dir / k, device)[1] for k in kept if k != key} | {key: model}
+    return ActorPolicy(partial, load_checkpoint(actor_dir, device)[1], encoder, device,
+                       stage_two=models.get("stage_two"), stage_two_closed=models.get("stage_two_closed"))
 
 
 def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint, progress: bool) -> dict:

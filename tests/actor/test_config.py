@@ -60,6 +60,14 @@ TWO_STAGE_YAML = "stage_two:\n  bounds_lower: [-0.1, -0.1, -0.1]\n  bounds_upper
     ("", "  refine_max_tilt_deg: 200\n", "refine_max_tilt_deg must be in"),
     ("refine_closed_moves: true\n", "", "are keys of stage_two"),
     ("", "  refine_closed_moves: true\n", "refine_closed_moves adds the closed gripper's moves"),
+    ("", "  refine_closed_below_width_m: 0.005\n", "set refine_closed_moves: true beside it"),
+    ("", "  refine_closed_below_width_m: -0.005\n", "refine_closed_below_width_m must be >= 0"),
+    ("refine_closed_below_width_m: 0.005\nrefine_closed_moves: true\nrefine_open_approaches_m: 0.08\n", "",
+     "are keys of stage_two or stage_two_closed"),
+    ("stage_two_closed: {bounds_lower: [-0.1, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1],\n"
+     "  stage_two: {bounds_lower: [-0.1, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1]}}\n", "", "refiners of its own"),
+    ("stage_two_closed: {bounds_lower: [0.0, -0.1, -0.1], bounds_upper: [0.1, 0.1, 0.1]}\n", "",
+     "stage_two_closed bounds are relative"),
 ])
 def test_a_bad_stage_two_says_what_is_wrong(tmp_path, before, inside, error):
     path = tmp_path / "two.yaml"

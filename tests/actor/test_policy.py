@@ -165,8 +165,36 @@ def test_two_stage_policy_takes_position_and_rotation_from_stage_two_or_one_of_t
         ActorPolicy(config, first, minilm, stage_two=second, stage_two_augmentations=0)
     with pytest.raises(ConfigError, match="stage_two_answers"):
         ActorPolicy(config, first, minilm, stage_two=second, stage_two_answers="heatmap")
-    with pytest.raises(ConfigError, match="stage-two model"):
+    with pytest.raises(ConfigError, match="needs its stage_two model"):
         ActorPolicy(config, first, minilm)
+
+
+def test_closed_moves_of_an_empty_gripper_go_to_the_closed_refiner_the_rest_to_stage_two(ci_config, minilm):
+    config = _two_stage(ci_config)
+    torch.manual_seed(0)
+    first = MultiViewTransformer(config, minilm.dim)
+    second, third = (MultiViewTransformer(config.stage_two, minilm.dim) for _ in range(2))
+    obs = synthetic_observation((0.6, 0.1), (0.4, -0.2))
+    one = ActorPolicy(dataclasses.replace(config, stage_two=None), first, minilm)
+    across = np.linalg.norm(one.predict(obs, "g", "i").position[:2] - np.asarray(obs.X_BaseEE)[:2, 3])
+    approaches = dataclasses.replace(config.stage_two, refine_open_approaches_m=across / 2)
+    presses = dataclasses.replace(approaches, refine_closed_moves=True, refine_closed_below_width_m=0.005)
+    both = ActorPolicy(dataclasses.replace(config, stage_two=approaches, stage_two_closed=presses), first, minilm,
+                       stage_two=second, stage_two_closed=third)
+    alone = {key: ActorPolicy(dataclasses.replace(config, stage_two=stage), first, minilm, stage_two=model)
+             for key, stage, model in (("approach", approaches, second), ("press", presses, third))}
+    pressing = dataclasses.replace(obs, gripper_open=False, gripper_width_m=0.001)
+    holding = dataclasses.replace(obs, gripper_open=False, gripper_width_m=0.03)
+    for observation, answered_by in ((obs, alone["approach"]), (pressing, alone["press"]), (holding, one)):
+        answer, expected = both.predict(observation, "g", "i"), answered_by.predict(observation, "g", "i")
+        assert np.allclose(answer.position, expected.position, atol=1e-6)
+        assert np.allclose(answer.quat_xyzw, expected.quat_xyzw)
+    # the two refiners answer apart: each check above can fail
+    assert not np.allclose(alone["press"].predict(pressing, "g", "i").position,
+                           ActorPolicy(dataclasses.replace(config, stage_two=presses), first, minilm,
+                                       stage_two=second).predict(pressing, "g", "i").position, atol=1e-4)
+    with pytest.raises(ConfigError, match="needs its stage_two_closed model"):
+        ActorPolicy(both.config, first, minilm, stage_two=second)
 
 
 def test_mean_rotation_turns_half_turned_answers_back_before_averaging():

@@ -6,7 +6,7 @@ import json
 import torch
 
 from racer_real.actor import actor_preset
-from racer_real.actor.checkpoint import STAGE_TWO_DIR, save_checkpoint
+from racer_real.actor.checkpoint import save_checkpoint
 from racer_real.actor.language import MiniLMEncoder
 from racer_real.actor.model import MultiViewTransformer
 from racer_real.evaluation import first_approach
@@ -26,7 +26,7 @@ def _untrained(root, two_stages: bool) -> RacerCheckpoint:
     dim = MiniLMEncoder().dim
     save_checkpoint(checkpoint.actor_dir, MultiViewTransformer(config, dim), config, step=0)
     if stage_two is not None:
-        save_checkpoint(checkpoint.actor_dir / STAGE_TWO_DIR, MultiViewTransformer(stage_two, dim), stage_two, step=0)
+        save_checkpoint(checkpoint.actor_dir / "stage_two", MultiViewTransformer(stage_two, dim), stage_two, step=0)
     checkpoint.write_backend()
     return checkpoint
 

@@ -117,7 +117,8 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     import dataclasses
 
     from racer_real.actor.data import is_approach
-    from racer_real.training.data import imitated_steps, load_split, stage_two_samples
+    from racer_real.training import data as training_data
+    from racer_real.training.data import imitated_steps, load_split
     from racer_real.training.recipe import load_recipe
 
     from training_support import write_recipe
@@ -129,11 +130,13 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     # home -> above the cube is one; the descents and grasps are not, nor a closed gripper's moves
     assert 0 < len(approaches) < len(steps)
 
-    def stage_two(refine_m, tilt_deg=180.0, closed=False):
-        two = dataclasses.replace(config, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
-                                  refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg,
-                                  refine_closed_moves=closed)
-        return dataclasses.replace(config, stage_two=two)
+    def stage_two(refine_m, tilt_deg=180.0, closed=False, below_width_m=0.0):
+        return dataclasses.replace(config, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
+                                   refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg,
+                                   refine_closed_moves=closed, refine_closed_below_width_m=below_width_m)
+
+    def stage_two_samples(steps, refiner):
+        return training_data.stage_two_samples(steps, config, refiner)
 
     every = stage_two_samples(steps, stage_two(0.0))
     only = stage_two_samples(steps, stage_two(0.08))
@@ -148,6 +151,13 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
     assert len(stage_two_samples([carrying], stage_two(0.08, closed=True))) == 1
     assert len(stage_two_samples(steps, stage_two(0.08, closed=True))) == len(approaches)  # the test store's
     # steps all start open (touch and grasp the cube): the descents and grasps are still not refined
+    # With refine_closed_below_width_m only an empty gripper's moves (a press), not a held object's.
+    def held(width_m):
+        return dataclasses.replace(carrying, step=dataclasses.replace(carrying.step, gripper_width_m=width_m))
+
+    assert len(stage_two_samples([held(0.001)], stage_two(0.08, closed=True, below_width_m=0.005))) == 1
+    assert stage_two_samples([held(0.03)], stage_two(0.08, closed=True, below_width_m=0.005)) == []
+    assert len(stage_two_samples([held(0.03)], stage_two(0.08, closed=True))) == 1
     # Pointing down (these grasps) it is a top-down grasp; the same approach turned to the side is not.
     side = Waypoint(position=approaches[0].action.position, quat_xyzw=(0.5, 0.5, 0.5, 0.5), gripper_open=True,
                     ignore_collision=False)  # the gripper's +Z along base +x, towards a cabinet
@@ -212,10 +222,10 @@ def test_store_repeats_repeat_the_stores_own_steps_not_the_replays(store, tmp_pa
     one = once.actor()
     two = dataclasses.replace(one, stage_two=dataclasses.replace(one, bounds_lower=(-0.3,) * 3, bounds_upper=(0.3,) * 3,
                                                                  refine_open_approaches_m=0.08))
-    refined = stage_two_steps(plain.train_steps, two)
+    refined = stage_two_steps(plain.train_steps, two.stage_two)
     own_refined = sum(not s.replayed for s in refined)
     assert 0 < own_refined < len(refined)
-    crops = stage_two_samples(list(refined), two, store_repeats=3)
+    crops = stage_two_samples(list(refined), two, two.stage_two, store_repeats=3)
     assert len(crops) == len(refined) + 2 * own_refined and len({id(c) for c in crops}) == len(refined)
     batch = two.stage_two.train.batch_size
     assert _with_epochs(two, thrice, repeated).stage_two.train.steps == math.ceil(2 * len(crops) / batch)

@@ -19,7 +19,8 @@ ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "acto
               "actor_demos_hour", "actor_demos_far_hour", "actor_demos_far_long", "actor_racer_mix",
               "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
               "actor_approach_yaw_colour", "finetune_dagger_gentle_two", "actor_refine_closed_colour",
-              "finetune_dagger_closed", "finetune_dagger_mix_two")
+              "finetune_dagger_closed", "finetune_dagger_mix_two", "actor_refine_presses_colour",
+              "finetune_dagger_presses")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
@@ -102,6 +103,13 @@ def test_the_colour_jittered_dagger_recipes_differ_from_the_measured_ones_in_col
                                                                                    "finetune_dagger_closed"))
     assert dataclasses.replace(tune_closed, stage_two=None) == dataclasses.replace(tune, stage_two=None)
     assert tune_closed.stage_two == dataclasses.replace(tune.stage_two, refine_closed_moves=True)
+    # The presses' refiner beside stage two: the other stages as trained, so a copy trains it alone.
+    presses, mix, tune_presses = (load_recipe(TRAINING_DIR / f"{n}.yaml").actor() for n in (
+        "actor_refine_presses_colour", "finetune_dagger_mix_two", "finetune_dagger_presses"))
+    assert dataclasses.replace(presses, stage_two_closed=None) == yaw_colour
+    assert dataclasses.replace(tune_presses, stage_two_closed=None) == mix
+    for refiner in (presses.stage_two_closed, tune_presses.stage_two_closed):
+        assert refiner.refine_closed_moves and 0 < refiner.refine_closed_below_width_m < 0.01
 
 
 def test_paper_recipes_carry_the_papers_numbers():

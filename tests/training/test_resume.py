@@ -11,7 +11,7 @@ from racer_real.actor import ActorPolicy
 from racer_real.errors import ConfigError
 from racer_real.serving import load_backend
 from racer_real.serving.protocol import StepRequest
-from racer_real.training import load_recipe, pretrain
+from racer_real.training import finetune, load_recipe, pretrain
 from racer_real.training.data import imitated_steps, load_split
 
 from ci_sizes import ci_actor
@@ -158,3 +158,32 @@ def test_a_trained_one_stage_actor_becomes_the_stage_one_of_a_two_stage_recipe(s
     pretrain(one, store, tmp_path / "run_one", progress=False)
     with pytest.raises(ConfigError, match="another config"):  # another stage one is not adopted
         pretrain(other, store, tmp_path / "run_one", progress=False)
+
+
+def test_a_closed_move_refiner_trains_beside_a_trained_stage_two_and_fine_tunes_from_its_sim_weights(store, tmp_path):
+    two = load_recipe(write_recipe(tmp_path / "r2", "two", supervisor_config="",
+                                   actor_overrides={**ci_actor(steps=6), "stage_two": STAGE_TWO}))
+    presses = {**STAGE_TWO, "name": "ci_presses", "train": {**STAGE_TWO["train"], "steps": 3},
+               "refine_open_approaches_m": 0.01, "refine_closed_moves": True, "refine_closed_below_width_m": 0.005}
+    three = load_recipe(write_recipe(tmp_path / "r3", "three", supervisor_config="", actor_overrides={
+        **ci_actor(steps=6), "stage_two": STAGE_TWO, "stage_two_closed": presses}))
+    out = tmp_path / "run"
+    pretrain(two, store, out, progress=False)
+    trained = {key: load_file(out / "actor" / key / "model.safetensors") for key in ("", "stage_two")}
+    report = pretrain(three, store, out, progress=False)  # stage one's 6 and stage two's 4 kept, the new 3
+    assert (report.actor_start_step, report.actor_step, report.finished) == (10, 13, True)
+    for key, weights in trained.items():
+        assert all((weights[k] == v).all() for k, v in load_file(out / "actor" / key / "model.safetensors").items())
+    history = json.loads((out / "actor" / "validation.json").read_text())
+    assert [h["stage"] for h in history if h["step"] > 10] == [3, 3]  # scored as served: with both refiners
+    policy = ActorPolicy.from_checkpoint(out / "actor")
+    assert list(policy.refiners) == ["stage_two", "stage_two_closed"]
+    assert policy.config.stage_two_closed.name == "ci_presses"
+
+    # Fine-tuned from it, each stage starts from its own sim weights (step 0 of each: the sim's).
+    tuned = tmp_path / "tuned"
+    finetune(three, store, tuned, from_sim=out, stop_after=0, progress=False)
+    sim_closed = load_file(out / "actor" / "stage_two_closed" / "model.safetensors")
+    seeded = load_file(tuned / "actor" / "stage_two_closed" / "model.safetensors")
+    assert all((sim_closed[k] == v).all() for k, v in seeded.items())
+    assert finetune(three, store, tuned, from_sim=out, progress=False).actor_step == 13
