@@ -153,14 +153,17 @@ class ActorBatch:
 
 
 def collate(samples: list[ActorSample], max_points: int, generator: torch.Generator | None = None,
-            with_targets: bool = True) -> ActorBatch:
-    """Pad clouds to the largest one; clouds above `max_points` are subsampled (seeded by `generator`)."""
+            with_targets: bool = True, seed_each: int | None = None) -> ActorBatch:
+    """Pad clouds to the largest one; clouds above `max_points` are subsampled (seeded by `generator`,
+    or with `seed_each` each by a generator of its own seeded by it: then a sample keeps the same
+    points whatever else is in the batch, as inference needs)."""
     clouds = []
     for s in samples:
         pts, col = torch.from_numpy(np.ascontiguousarray(s.points, np.float32)), torch.from_numpy(
             np.ascontiguousarray(s.colors, np.float32))
         if len(pts) > max_points:
-            keep = torch.randperm(len(pts), generator=generator)[:max_points].sort().values
+            own = torch.Generator().manual_seed(seed_each) if seed_each is not None else generator
+            keep = torch.randperm(len(pts), generator=own)[:max_points].sort().values
             pts, col = pts[keep], col[keep]
         clouds.append((pts, col))
     B, N = len(samples), max(len(p) for p, _ in clouds)

@@ -139,8 +139,9 @@ class ActorPolicy:
         c = self.config
         samples = [sample_from_observation(o, g, i, _NO_TARGET, c.bounds, c.voxel_m)
                    for o, g, i in zip(observations, goals, instructions)]
-        # Subsampling at inference is seeded so one observation always gives one answer.
-        batch = collate(samples, c.max_points, torch.Generator().manual_seed(0), with_targets=False)
+        # Subsampling at inference is seeded per request so one observation always gives one answer,
+        # whatever the server batched it with.
+        batch = collate(samples, c.max_points, with_targets=False, seed_each=0)
         outputs = self.model(**self.inputs.model_inputs(batch, self.device))
         waypoints = self.inputs.waypoints(outputs)
         if self.augmentations > 1:
@@ -207,8 +208,7 @@ class ActorPolicy:
             todo = [k for k, crop in crops.items() if crop is not None]
             if not todo:
                 continue
-            batch = collate([crops[k] for k in todo], c.max_points, torch.Generator().manual_seed(0),
-                            with_targets=False)
+            batch = collate([crops[k] for k in todo], c.max_points, with_targets=False, seed_each=0)
             fine = inputs.waypoints(model(**inputs.model_inputs(batch, self.device)))
             if self.stage_two_augmentations > 1:
                 fine = self._augmented(batch, fine, model, inputs, self.stage_two_augmentations)

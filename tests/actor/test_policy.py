@@ -45,6 +45,28 @@ def test_predict_and_predict_batch_agree(policy):
         policy.predict_batch([a], [], [])
 
 
+def test_a_request_keeps_its_points_whatever_it_is_batched_with(ci_config, minilm):
+    """The server batches the robots' requests as they come: a cloud above max_points keeps the same
+    subsample, so one observation gives one answer alone or behind another."""
+    a, b = synthetic_observation((0.6, 0.1), (0.4, -0.2)), synthetic_observation((0.35, 0.25), (0.7, -0.1))
+    target = Waypoint(position=(0.5, 0.0, 0.1), quat_xyzw=(0.0, 0.0, 0.0, 1.0), gripper_open=True,
+                      ignore_collision=False)
+    samples = [sample_from_observation(o, "g", "i", target, ci_config.bounds, ci_config.voxel_m) for o in (a, b)]
+    few = min(len(s.points) for s in samples) // 2
+    alone = collate(samples[1:], few, with_targets=False, seed_each=0)
+    behind = collate(samples, few, with_targets=False, seed_each=0)
+    assert torch.equal(alone.points[0], behind.points[1][behind.valid[1]])
+    shared = collate(samples, few, torch.Generator().manual_seed(0), with_targets=False)  # training's
+    assert not torch.equal(alone.points[0], shared.points[1][shared.valid[1]])
+    torch.manual_seed(0)
+    policy = ActorPolicy(dataclasses.replace(ci_config, max_points=few), MultiViewTransformer(ci_config, minilm.dim),
+                         minilm)
+    single = policy.predict(b, "g", "i")
+    batched = policy.predict_batch([a, b], ["g", "g"], ["i", "i"])[1]
+    assert np.allclose(single.position, batched.position, atol=1e-5)
+    assert np.allclose(single.quat_xyzw, batched.quat_xyzw, atol=1e-5)
+
+
 def test_samples_from_episode_steps(ci_config):
     obs = synthetic_observation((0.6, 0.1), (0.4, -0.2))
     target = Waypoint(position=[0.6, 0.1, CUBE_M], quat_xyzw=[1, 0, 0, 0], gripper_open=False, ignore_collision=False)
