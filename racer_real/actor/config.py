@@ -137,9 +137,10 @@ class ActorConfig:
     # Measured in the real domain: buttons 12 -> 18 of 20, but fruit 7 -> 4 and shelf 8 -> 3 (the
     # shared stage two's approach yaw got worse; docs/training.md).
     refine_closed_moves: bool = False
-    # Stage two only, with refine_closed_moves, > 0: only the closed moves whose fingers stand closer
-    # than this: an empty gripper's presses (its width 0-2 mm), not the carries of a held object
-    # (a drawer handle 12 mm, fruit 32-59, shelf items 44-50). 0: every closed move.
+    # A refiner's only (stage_two, stage_two_closed), with refine_closed_moves, > 0: only the closed
+    # moves whose fingers stand closer than this: an empty gripper's presses (its width 0-2 mm), not
+    # the carries of a held object (a drawer handle 12 mm, fruit 32-59, shelf items 44-50). 0: every
+    # closed move.
     refine_closed_below_width_m: float = 0.0
     # A second refiner beside stage_two, of the same form, for the closed gripper's moves: each closed
     # move its own keys pick (refine_closed_moves, refine_closed_below_width_m) is its, every other

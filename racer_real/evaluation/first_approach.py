@@ -37,9 +37,9 @@ def first_approaches(checkpoint_dir, scenario, task: str, seeds: range, progress
     if getattr(refined_policy, "stage_two", None) is None:
         raise ConfigError(f"{checkpoint_dir} serves no two-stage actor: this compares its two stages")
     p = refined_policy  # stage one alone: the same model and serving options, no second stage
-    stage_one_policy = ActorPolicy(dataclasses.replace(p.config, stage_two=None, stage_two_closed=None), p.model,
-                                   p.inputs.language,
-                                   p.device, augmentations=p.augmentations, least_turn=p.least_turn)
+    stage_one = dataclasses.replace(p.config, stage_two=None, stage_two_closed=None)
+    stage_one_policy = ActorPolicy(stage_one, p.model, p.inputs.language, p.device, augmentations=p.augmentations,
+                                   least_turn=p.least_turn)
     station = DrakeStation(scenario, task=task, seed=0)
     instructor = ExpertInstructor("oracle")
     records = []

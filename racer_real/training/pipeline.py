@@ -251,7 +251,7 @@ def _seed_from_sim(sim_dir: Path, config: ActorConfig, actor_dir: Path) -> None:
     logger.info("seeded %s with the sim actor of %s (step %d)", actor_dir, sim_dir, sim_step)
 
 
-def _adopt_stage_one(config: ActorConfig, actor_dir: Path) -> None:
+def _adopt_trained_stages(config: ActorConfig, actor_dir: Path) -> None:
     """An actor in `actor_dir` trained with exactly this config but for the second stages it has no
     folder of yet becomes this run's (its config now names this recipe's), so only those train: a
     copy of a trained actor's folder gets a second stage, or a new one once the old folder (e.g.
@@ -272,7 +272,7 @@ def _train_actor(recipe: Recipe, config: ActorConfig, data: ActorData, out: Race
     refiners = config.refiners()
     stages = [("", config), *refiners.items()]  # (folder inside the actor's, config)
     if refiners and _rank() == 0:
-        _adopt_stage_one(config, out.actor_dir)
+        _adopt_trained_stages(config, out.actor_dir)
     states = [load_train_state(out.actor_dir / key) for key, _ in stages]
     if sim is not None and _rank() == 0:
         for (key, stage_config), state in zip(stages, states):

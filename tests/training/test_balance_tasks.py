@@ -135,36 +135,36 @@ def test_a_stage_two_that_refines_the_approaches_trains_on_those_only(store, tmp
                                    refine_open_approaches_m=refine_m, refine_max_tilt_deg=tilt_deg,
                                    refine_closed_moves=closed, refine_closed_below_width_m=below_width_m)
 
-    def stage_two_samples(steps, refiner):
+    def crops(steps, refiner):
         return training_data.stage_two_samples(steps, config, refiner)
 
-    every = stage_two_samples(steps, stage_two(0.0))
-    only = stage_two_samples(steps, stage_two(0.08))
+    every = crops(steps, stage_two(0.0))
+    only = crops(steps, stage_two(0.08))
     assert len(every) == len(steps) and len(only) == len(approaches)
     picked = [s for s, step in zip(every, steps) if any(step is a for a in approaches)]
     assert all(np.array_equal(a.target.position, b.target.position) for a, b in zip(only, picked))
     # The same approach carrying something (gripper closed) is stage one's: the grasp set its yaw.
     carrying = dataclasses.replace(approaches[0], step=dataclasses.replace(approaches[0].step, gripper_open=False))
-    assert stage_two_samples([carrying], stage_two(0.08)) == []
-    assert len(stage_two_samples([carrying], stage_two(0.0))) == 1
+    assert crops([carrying], stage_two(0.08)) == []
+    assert len(crops([carrying], stage_two(0.0))) == 1
     # With refine_closed_moves every move of a closed gripper is stage two's too (carries, presses).
-    assert len(stage_two_samples([carrying], stage_two(0.08, closed=True))) == 1
-    assert len(stage_two_samples(steps, stage_two(0.08, closed=True))) == len(approaches)  # the test store's
+    assert len(crops([carrying], stage_two(0.08, closed=True))) == 1
+    assert len(crops(steps, stage_two(0.08, closed=True))) == len(approaches)  # the test store's
     # steps all start open (touch and grasp the cube): the descents and grasps are still not refined
     # With refine_closed_below_width_m only an empty gripper's moves (a press), not a held object's.
     def held(width_m):
         return dataclasses.replace(carrying, step=dataclasses.replace(carrying.step, gripper_width_m=width_m))
 
-    assert len(stage_two_samples([held(0.001)], stage_two(0.08, closed=True, below_width_m=0.005))) == 1
-    assert stage_two_samples([held(0.03)], stage_two(0.08, closed=True, below_width_m=0.005)) == []
-    assert len(stage_two_samples([held(0.03)], stage_two(0.08, closed=True))) == 1
+    assert len(crops([held(0.001)], stage_two(0.08, closed=True, below_width_m=0.005))) == 1
+    assert crops([held(0.03)], stage_two(0.08, closed=True, below_width_m=0.005)) == []
+    assert len(crops([held(0.03)], stage_two(0.08, closed=True))) == 1
     # Pointing down (these grasps) it is a top-down grasp; the same approach turned to the side is not.
     side = Waypoint(position=approaches[0].action.position, quat_xyzw=(0.5, 0.5, 0.5, 0.5), gripper_open=True,
                     ignore_collision=False)  # the gripper's +Z along base +x, towards a cabinet
     sideways = dataclasses.replace(approaches[0], step=dataclasses.replace(approaches[0].step, action=side))
-    assert len(stage_two_samples(approaches[:1], stage_two(0.08, tilt_deg=30))) == 1
-    assert stage_two_samples([sideways], stage_two(0.08, tilt_deg=30)) == []
-    assert len(stage_two_samples([sideways], stage_two(0.08))) == 1
+    assert len(crops(approaches[:1], stage_two(0.08, tilt_deg=30))) == 1
+    assert crops([sideways], stage_two(0.08, tilt_deg=30)) == []
+    assert len(crops([sideways], stage_two(0.08))) == 1
 
 
 def test_a_replay_store_adds_its_corrections_to_training_only(store, tmp_path):

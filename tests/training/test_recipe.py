@@ -72,7 +72,7 @@ def test_shipped_recipe_builds_its_configs(name):
 
 def test_the_dagger_stage_one_is_what_approach_yaw_trains_a_second_stage_on():
     """docs/training.md: a copy of an actor_dagger checkpoint gets approach_yaw's stage two without
-    retraining stage one (`_adopt_stage_one` compares the configs)."""
+    retraining stage one (`_adopt_trained_stages` compares the configs)."""
     dagger = load_recipe(TRAINING_DIR / "actor_dagger.yaml")
     two_stage = load_recipe(TRAINING_DIR / "actor_approach_yaw.yaml").actor()
     assert dagger.actor() == dataclasses.replace(two_stage, stage_two=None)
