@@ -72,6 +72,7 @@ class ExpertInstructor:
             acted=lambda keyframe: self._station.task.acted(self._station, keyframe))
         self._station = None
         self._sim_episode = None
+        self._wording_key = ""
         self._scene_objects: tuple = ()  # where the objects were when the episode began
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
@@ -80,10 +81,14 @@ class ExpertInstructor:
         self._asked_again = False  # the last instruction asked again for a keyframe the arm had missed
         self._reach = _ReachCounts()
 
-    def start(self, environment) -> None:
-        """A new episode in `environment` (a `SimEnvironment`)."""
+    def start(self, environment, wording_key: str | None = None) -> None:
+        """A new episode in `environment` (a `SimEnvironment`). `wording_key` seeds the phrasing of
+        its instructions (default: the episode id); evaluate passes the episode without its variant,
+        so that two checkpoints are not told the same moves in different words (same weights scored
+        61.2% and 52.5% under two names, every episode worded differently)."""
         self._station = environment.station
         self._sim_episode = environment.sim_episode()
+        self._wording_key = wording_key or self._sim_episode.episode_id
         # Labelled with the objects where they were at the start, as the recorder stores them for
         # `annotate`: every step re-labels the whole history, and with the objects where they are
         # now, a grasp recomputed once its item is up at the shelf "held" the shelf instead.
@@ -147,7 +152,7 @@ class ExpertInstructor:
         episode = Episode(info=EpisodeInfo(task=self._sim_episode.task, goal=goal), steps=(*self._history, current))
         contexts = step_contexts(episode, objects)
         ctx, prev = contexts[-1], (contexts[-2] if len(contexts) > 1 else None)
-        rng = step_rng(self.seed, self._sim_episode.episode_id, ctx.index)
+        rng = step_rng(self.seed, self._wording_key, ctx.index)
         rich, _ = rich_instructions(ctx, objects, rng, prev)
         return rich, simple_instruction(ctx)
 

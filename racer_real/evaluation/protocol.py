@@ -55,10 +55,16 @@ class EpisodeSpec:
 
     @property
     def key(self) -> str:
+        return f"{self.variant}|{self.scene_key}"
+
+    @property
+    def scene_key(self) -> str:
+        """The episode without the variant: every variant of an evaluation meets the same scene and,
+        from the oracle or the human, the same wording (seeded by this, not by `key`)."""
         source = "" if self.instructions == "supervisor" else f"|{self.instructions}"
         if self.instructions != "supervisor" and tuple(self.reach_tolerance) != (0.02, 6.0):
             source += f"@{self.reach_tolerance[0]:g}m{self.reach_tolerance[1]:g}deg"
-        return f"{self.variant}|{self.domain}{source}|{self.task}|{self.seed_group}|{self.index}"
+        return f"{self.domain}{source}|{self.task}|{self.seed_group}|{self.index}"
 
 
 def plan_episodes(config: EvalConfig, variants: list[str]) -> list[EpisodeSpec]:

@@ -87,7 +87,7 @@ def run_episode(state: WorkerState, spec: EpisodeSpec, endpoint: str, log_dir: P
     client = _client(state, endpoint, timeout_s)
     instructor = _instructor(state, spec, scenario_path)
     if instructor is not None:
-        instructor.start(env)
+        instructor.start(env, wording_key=spec.scene_key)
     with EpisodeLog(log_dir, spec.task, env.episode_id) as log:
         result = RobotLoop(env, client, validator, ScriptedConsole(script), log,
                            LoopConfig(max_steps=spec.max_steps), instructor=instructor).run()

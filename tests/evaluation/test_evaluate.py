@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import pytest
 
@@ -16,6 +17,7 @@ def test_protocol_has_the_papers_goal_change_share_and_shared_seeds():
     assert sum(s.goal_change for s in racer) == 3  # 7 regular + 3 goal change, as the paper
     rvt = [s for s in specs if s.variant == "RVT" and s.task == "open_drawer" and s.seed_group == 0]
     assert [s.seed for s in racer] == [s.seed for s in rvt]  # every variant meets the same episodes
+    assert [s.scene_key for s in racer] == [s.scene_key for s in rvt] and racer[0].key != rvt[0].key
 
 
 def test_every_domain_preset_is_an_evaluation_domain_and_others_are_named_errors():
@@ -58,6 +60,24 @@ def test_ci_sized_evaluation_through_server_and_loop_then_resume(tmp_path):
     final = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
     assert len(final) == lines_before + 2 and not final[-1].get("error") and final[-1]["key"] == crashed["key"]
     assert json.loads(result_json.read_text())["errors"] == 0
+
+
+def test_two_checkpoints_are_told_each_move_in_the_same_words(tmp_path):
+    # The oracle's wording was seeded by the episode id, which names the checkpoint: the same weights
+    # evaluated under two names heard every move in other words (61.2% against 52.5%).
+    checkpoint = tmp_path / "expert"
+    checkpoint.mkdir()
+    (checkpoint / "backend.yaml").write_text("kind: scripted_expert\n")
+    out = tmp_path / "eval"
+    argv = ["--checkpoint", f"ONE={checkpoint}", "--checkpoint", f"TWO={checkpoint}", "--task", "open_drawer",
+            "--episodes", "1", "--goal-change-fraction", "0", "--instructions", "oracle", "--out", str(out),
+            "--workers", "1"]
+    assert main(argv) == 0
+    told = {}
+    for record in map(json.loads, (out / "episodes.jsonl").read_text().splitlines()):
+        events = map(json.loads, (Path(record["log_folder"]) / "events.jsonl").read_text().splitlines())
+        told[record["variant"]] = [e["instruction"] for e in events if e["type"] == "step"]
+    assert len(told["ONE"]) >= 2 and told["ONE"] == told["TWO"], told
 
 
 def test_a_server_that_cannot_start_says_why_and_where_its_log_is(tmp_path):
