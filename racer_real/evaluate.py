@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--videos", type=int, default=2, help="captioned videos of the first N episodes per variant")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default {DEFAULT_OUT})")
     parser.add_argument("--scenario", type=Path, help="station scenario YAML (default station/default.yaml)")
-    parser.add_argument("--seed", type=int, default=0, help="unused: episodes are seeded by --seeds")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seeds the oracle's and the human's wording (default 0; the scenes are seeded by --seeds)")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the machine-readable result here")
     parser.add_argument("-v", "--verbose", action="store_true")
     return parser
@@ -169,7 +170,7 @@ def _run(args) -> dict:
     config = EvalConfig(tasks=tasks, episodes=args.episodes, goal_change_fraction=args.goal_change_fraction,
                         seed_groups=tuple(args.seeds), max_steps=args.max_steps, domain=args.domain,
                         protocol="unseen" if args.task == "unseen" else "regular", instructions=args.instructions,
-                        reach_tolerance=tuple(args.reach_tolerance))
+                        reach_tolerance=tuple(args.reach_tolerance), wording_seed=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     results_path = args.out / "episodes.jsonl"
     previous = {}
@@ -198,7 +199,8 @@ def _run(args) -> dict:
     preamble = (f"Closed-loop success (%) in the Drake twin, domain `{args.domain}`, {args.episodes} episodes per "
                 f"task and seed group, seed groups {list(args.seeds)}, goal change in the last "
                 f"{args.goal_change_fraction:.0%} of each task's episodes; instructions from the "
-                f"{args.instructions}; mean ± std over seed groups.")
+                f"{args.instructions}{f' (wording seed {args.seed})' if args.instructions != 'supervisor' else ''}; "
+                f"mean ± std over seed groups.")
     table = write_table(summary, tasks, args.out / "results.md", preamble)
     chart = bar_chart(summary, tasks, args.out / "results.png", f"success in the twin ({args.domain} domain)")
     print((args.out / "results.md").read_text())

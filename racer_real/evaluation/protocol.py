@@ -22,6 +22,7 @@ class EvalConfig:
     instructions: str = "supervisor"  # supervisor | oracle (the expert's rich instruction) | human (RACER+H)
     # The instructor counts an expert keyframe as reached within this distance / angle (same gripper state).
     reach_tolerance: tuple[float, float] = (0.02, 6.0)
+    wording_seed: int = 0  # seeds the oracle's / human's phrasing (the scenes are seeded by seed_groups)
 
     def __post_init__(self):
         if self.episodes < 1 or self.max_steps < 1:
@@ -52,6 +53,7 @@ class EpisodeSpec:
     max_steps: int
     instructions: str = "supervisor"
     reach_tolerance: tuple[float, float] = (0.02, 6.0)
+    wording_seed: int = 0
 
     @property
     def key(self) -> str:
@@ -64,6 +66,8 @@ class EpisodeSpec:
         source = "" if self.instructions == "supervisor" else f"|{self.instructions}"
         if self.instructions != "supervisor" and tuple(self.reach_tolerance) != (0.02, 6.0):
             source += f"@{self.reach_tolerance[0]:g}m{self.reach_tolerance[1]:g}deg"
+        if self.instructions != "supervisor" and self.wording_seed:
+            source += f"~w{self.wording_seed}"
         return f"{self.domain}{source}|{self.task}|{self.seed_group}|{self.index}"
 
 
@@ -79,5 +83,6 @@ def plan_episodes(config: EvalConfig, variants: list[str]) -> list[EpisodeSpec]:
                                              seed=group * SEED_STRIDE + k, goal_change=k >= config.episodes - n_change,
                                              domain=config.domain, max_steps=config.max_steps,
                                              instructions=config.instructions,
-                                             reach_tolerance=tuple(config.reach_tolerance)))
+                                             reach_tolerance=tuple(config.reach_tolerance),
+                                             wording_seed=config.wording_seed))
     return specs

@@ -51,9 +51,10 @@ def _instructor(state: WorkerState, spec: EpisodeSpec, scenario_path: str | None
 
     if spec.instructions == "supervisor":
         return None
-    key = (spec.instructions, tuple(spec.reach_tolerance))
+    key = (spec.instructions, tuple(spec.reach_tolerance), spec.wording_seed)
     if key not in state.instructors:
-        state.instructors[key] = ExpertInstructor(spec.instructions, scenario_path, reach_tolerance=key[1])
+        state.instructors[key] = ExpertInstructor(spec.instructions, scenario_path, seed=spec.wording_seed,
+                                                  reach_tolerance=key[1])
     return state.instructors[key]
 
 

@@ -73,11 +73,14 @@ def test_two_checkpoints_are_told_each_move_in_the_same_words(tmp_path):
             "--episodes", "1", "--goal-change-fraction", "0", "--instructions", "oracle", "--out", str(out),
             "--workers", "1"]
     assert main(argv) == 0
+    assert main([*argv[:2], *argv[4:], "--seed", "1"]) == 0  # ONE again, other words: its own episode key
     told = {}
     for record in map(json.loads, (out / "episodes.jsonl").read_text().splitlines()):
         events = map(json.loads, (Path(record["log_folder"]) / "events.jsonl").read_text().splitlines())
-        told[record["variant"]] = [e["instruction"] for e in events if e["type"] == "step"]
-    assert len(told["ONE"]) >= 2 and told["ONE"] == told["TWO"], told
+        told[record["key"]] = [e["instruction"] for e in events if e["type"] == "step"]
+    one, two, reworded = (told[f"{variant}|sim|oracle{wording}|open_drawer|0|0"]
+                          for variant, wording in (("ONE", ""), ("TWO", ""), ("ONE", "~w1")))
+    assert len(told) == 3 and len(one) >= 2 and one == two and one != reworded, told
 
 
 def test_a_server_that_cannot_start_says_why_and_where_its_log_is(tmp_path):
