@@ -30,6 +30,9 @@ class ActorSample:
     X_BaseEE: np.ndarray  # (4, 4) end-effector pose
     language: str  # already formatted with `format_language(goal, instruction)`
     target: Waypoint
+    # Training only: other wordings of the same move, formatted alike, taken in turn by the
+    # sample's repeats in an epoch (`racer_real.training.data.vary_wordings`).
+    rewordings: tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.points.ndim != 2 or self.points.shape[1] != 3 or self.colors.shape != self.points.shape:

@@ -207,9 +207,24 @@ def annotate_template(contexts: list[StepContext], objects: tuple[SceneObject, .
                       episode_key: str) -> list[Instructions]:
     out = []
     for ctx in contexts:
-        rng = step_rng(seed, episode_key, ctx.index)
-        prev = contexts[ctx.index - 1] if ctx.index > 0 else None
-        rich, rich_nfa = rich_instructions(ctx, objects, rng, prev)
+        rich, rich_nfa = _rich_of(contexts, ctx, objects, step_rng(seed, episode_key, ctx.index))
         out.append(Instructions(heuristic=heuristic_text(ctx.change, ctx.status), simple=simple_instruction(ctx),
                                 rich=rich, rich_no_failure_analysis=rich_nfa))
     return out
+
+
+#: Seeds of `rewordings`, far from annotate's --seed so that they are other draws than the stored labels.
+REWORDING_SEED = 1_000_000
+
+
+def rewordings(contexts: list[StepContext], objects: tuple[SceneObject, ...], *, episode_key: str, count: int,
+               field: str = "rich") -> list[tuple[str, ...]]:
+    """Per step, `count` other wordings of its `field` ("rich" or "rich_no_failure_analysis"): the
+    same move, target and failure analysis in phrasings drawn with other seeds than annotate's."""
+    column = {"rich": 0, "rich_no_failure_analysis": 1}[field]
+    return [tuple(_rich_of(contexts, ctx, objects, step_rng(REWORDING_SEED + k, episode_key, ctx.index))[column]
+                  for k in range(count)) for ctx in contexts]
+
+
+def _rich_of(contexts: list[StepContext], ctx: StepContext, objects, rng) -> tuple[str, str]:
+    return rich_instructions(ctx, objects, rng, contexts[ctx.index - 1] if ctx.index > 0 else None)

@@ -16,6 +16,10 @@ import numpy as np
 from racer_real.actor.config import ActorConfig
 from racer_real.actor.data import (ActorSample, is_approach, refined_by_stage_two, sample_from_observation,
                                    stage_two_sample)
+from racer_real.actor.language import format_language
+from racer_real.annotation.context import step_contexts
+from racer_real.annotation.scene_file import scene_objects_of
+from racer_real.annotation.template import rewordings
 from racer_real.contracts import Observation, Waypoint
 from racer_real.dataset.schema import Episode, Step, TransitionType
 from racer_real.dataset.store import EpisodeStore
@@ -45,10 +49,14 @@ class Split:
 
 
 def _recipe_episodes(store_path: str | Path, recipe: Recipe) -> list[Episode]:
-    episodes = [e for e in EpisodeStore(store_path) if not recipe.tasks or e.task in recipe.tasks]
+    store = EpisodeStore(store_path)
+    episodes = [e for e in store if not recipe.tasks or e.task in recipe.tasks]
     if not episodes:
         raise DatasetError(f"{store_path} holds no episodes of tasks {list(recipe.tasks) or 'any'}: record some with "
                            "`python -m racer_real.record_demo` or change the recipe's tasks")
+    if recipe.rewordings:  # reworded with the objects annotate labelled with (a scene file wins)
+        episodes = [dataclasses.replace(e, info=dataclasses.replace(e.info, scene_objects=scene_objects_of(store, e)))
+                    for e in episodes]
     return episodes
 
 
@@ -89,6 +97,7 @@ class ImitatedStep:
     instruction: str
     task: str
     replayed: bool = False  # from the --replay store, not the store trained on
+    wordings: tuple[str, ...] = ()  # the recipe's `rewordings` of `instruction`
 
     @property
     def observation(self) -> Observation:
@@ -109,9 +118,17 @@ def imitated_steps(episodes, recipe: Recipe, replayed: bool = False) -> list[Imi
             return False
         return not (step.transition_type is TransitionType.EXPERT and episode.info.parent_id in present)
 
+    def wordings(episode) -> list[tuple[str, ...]]:
+        if not recipe.rewordings:
+            return [()] * len(episode.steps)
+        contexts = step_contexts(episode, episode.info.scene_objects)
+        return rewordings(contexts, episode.info.scene_objects, episode_key=episode.episode_id or "",
+                          count=recipe.rewordings, field=recipe.instruction_field)
+
     return [ImitatedStep(step, episode.goal, instruction_for(step, episode.goal, recipe.instruction_field),
-                         episode.task, replayed)
-            for episode in episodes for step in episode.steps if imitated(episode, step)]
+                         episode.task, replayed, others)
+            for episode in episodes for step, others in zip(episode.steps, wordings(episode))
+            if imitated(episode, step)]
 
 
 def training_steps(split: Split, recipe: Recipe) -> list[ImitatedStep]:
@@ -171,9 +188,28 @@ def repeat_help(samples: list, times: int) -> list:
     return samples + [s for s in samples if s.ask_for_help] * (times - 1)
 
 
+def _reworded(step: ImitatedStep, sample: ActorSample | None) -> ActorSample | None:
+    if sample is None or not step.wordings:
+        return sample
+    return dataclasses.replace(sample, rewordings=tuple(format_language(step.goal, w) for w in step.wordings))
+
+
+def vary_wordings(samples: list[ActorSample]) -> list[ActorSample]:
+    """`samples` (repeats are references to one sample) with the n-th reference to each told its
+    move in wording n of (its language, *its rewordings), round and round; the clouds stay shared."""
+    seen: dict[int, int] = {}
+    varied = []
+    for sample in samples:
+        n = seen[id(sample)] = seen.get(id(sample), -1) + 1
+        wording = n % (1 + len(sample.rewordings))
+        varied.append(sample if wording == 0 else
+                      dataclasses.replace(sample, language=sample.rewordings[wording - 1]))
+    return varied
+
+
 def actor_samples(steps: list[ImitatedStep], config: ActorConfig) -> list[ActorSample]:
-    return [_released(s, sample_from_observation(s.observation, s.goal, s.instruction, s.action, config.bounds,
-                                                 config.voxel_m))
+    return [_released(s, _reworded(s, sample_from_observation(s.observation, s.goal, s.instruction, s.action,
+                                                              config.bounds, config.voxel_m)))
             for s in steps]
 
 
@@ -188,10 +224,11 @@ def stage_two_samples(steps: list[ImitatedStep], config: ActorConfig, refiner: A
     """Samples of one second stage (`refiner`, one of `config`'s): crops around the labelled position
     of the steps it trains on, each of the store's own `store_repeats` times (as references)."""
     steps = stage_two_steps(steps, refiner)
-    crops = [_released(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action, s.action.position,
-                                           config.bounds, refiner, training=True)) for s in steps]
+    crops = [_released(s, _reworded(s, stage_two_sample(s.observation, s.goal, s.instruction, s.action,
+                                                        s.action.position, config.bounds, refiner, training=True)))
+             for s in steps]
     kept = [(c, s) for c, s in zip(crops, steps) if c is not None]
-    return repeat_store_steps([c for c, _ in kept], [s for _, s in kept], store_repeats)
+    return vary_wordings(repeat_store_steps([c for c, _ in kept], [s for _, s in kept], store_repeats))
 
 
 def scene_object_names(episodes) -> tuple[str, ...]:

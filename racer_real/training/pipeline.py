@@ -38,7 +38,7 @@ from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
                                      repeat_corrections, repeat_far_targets, repeat_help, repeat_store_steps,
                                      scene_object_names, stage_two_samples, stage_two_steps, supervisor_samples,
-                                     training_steps)
+                                     training_steps, vary_wordings)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -95,6 +95,8 @@ class ActorData:
             train, tasks = repeat(train), repeat(tasks)
         if recipe.balance_tasks:
             train = balance_tasks(train, tasks)
+        if samples:
+            train = vary_wordings(train)
         return cls(train_steps=train_steps, val_steps=val_steps, train=train if samples else [],
                    val=actor_samples(val_steps, config) if samples else [], train_count=len(train))
 

@@ -20,6 +20,7 @@ from racer_real.supervisor.config import VARIANTS, SupervisorConfig, load_superv
 #: Actor language: an annotated field, the heuristic template, or "none" (the goal stands in for
 #: the instruction: RVT's language, and what the backend sends when there is no supervisor).
 INSTRUCTION_FIELDS = (*VARIANTS, "heuristic", "none")
+REWORDABLE_FIELDS = ("rich", "rich_no_failure_analysis")  # the template draws these from phrasings
 #: Transitions the actor may imitate. A perturbation's action is the injected mistake and a
 #: catastrophic step has no action, so those two are never imitated.
 TRAINABLE_TRANSITIONS = ("expert", "intermediate", "recovery")
@@ -68,6 +69,11 @@ class Recipe:
     # With --replay: each of the store's own steps (both stages' samples) this many times per epoch,
     # before balancing, so ~140 real approach crops are not drowned by thousands of replayed sim ones.
     store_repeats: int = 1
+    # Each repeat of a step in an epoch (the repeats above and balance_tasks) after the first is told
+    # its move in the next of this many other wordings, the template annotator's phrasings drawn anew
+    # (rich instructions only): a few real demos then teach the move rather than its words, and the
+    # same weights told other words scored 61.2% and 52.5% (docs/evaluation.md). 0 = as stored.
+    rewordings: int = 0
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1
@@ -99,6 +105,11 @@ class Recipe:
                self.recovery_repeats, self.store_repeats) < 1:
             raise ConfigError("validate_every, validation_samples, supervisor_help_repeats, far_target_repeats, "
                               "recovery_repeats and store_repeats must be >= 1")
+        if self.rewordings < 0:
+            raise ConfigError(f"rewordings must be >= 0, got {self.rewordings}")
+        if self.rewordings and self.instruction_field not in REWORDABLE_FIELDS:
+            raise ConfigError(f"rewordings reword the template's rich instructions: instruction_field must be one "
+                              f"of {REWORDABLE_FIELDS}, got {self.instruction_field!r}")
         if self.far_target_m <= 0:
             raise ConfigError(f"far_target_m must be > 0 metres, got {self.far_target_m}")
         if min(self.supervisor_validation_samples, self.torch_threads, self.supervisor_image_px) < 0:

@@ -258,3 +258,45 @@ def test_actor_epochs_count_each_stages_own_samples(store, tmp_path):
     assert config.train.steps == math.ceil(4 * data.train_count / batch)
     assert config.stage_two.train.steps == math.ceil(4 * approaches / batch)
     assert _with_epochs(one, recipe, data).train.steps == config.train.steps  # a one-stage actor: stage one's alone
+
+
+def test_rewordings_tell_a_steps_repeats_its_move_in_other_words(store, tmp_path):
+    """The same weights told other words scored 61.2% and 52.5%: with `rewordings`, each repeat of
+    a step after the first takes another template wording of the same move; one cloud behind all."""
+    from racer_real.annotation.context import step_contexts
+    from racer_real.annotation.template import annotate_template
+    from racer_real.errors import ConfigError
+    from racer_real.language.semantics import read_instruction
+    from racer_real.training.data import load_split
+    from racer_real.training.pipeline import ActorData
+    from racer_real.training.recipe import load_recipe
+
+    from training_support import write_recipe
+
+    recipe = load_recipe(write_recipe(tmp_path, "reworded", store_repeats=3, rewordings=2,
+                                      replay_transitions=["expert"]))
+    split = load_split(store, recipe, replay_path=store)
+    data = ActorData.build(split, recipe.actor(), recipe)
+    told: dict[int, list[str]] = {}
+    for sample in data.train:
+        told.setdefault(id(sample.points), []).append(sample.language)
+    assert len(told) == len(data.train_steps)
+    for step, languages in zip(data.train_steps, told.values()):
+        assert languages[0] == f"Task goal: {step.goal}.\nCurrent instruction: {step.instruction}."
+        assert len(languages) == (1 if step.replayed else 3) and len(set(languages)) == len(languages)
+    assert [s.language for s in data.val] == [f"Task goal: {s.goal}.\nCurrent instruction: {s.instruction}."
+                                              for s in data.val_steps]
+    # Other words, the same move: each rewording reads back as the template's own label of the step.
+    episode = split.train[0]
+    objects = episode.info.scene_objects
+    labels = annotate_template(step_contexts(episode, objects), objects, seed=0, episode_key=episode.episode_id)
+    names = [o.name for o in objects]
+    own = [s for s in data.train_steps if not s.replayed and s.step in episode.steps]
+    assert own
+    for step in own:
+        label = read_instruction(labels[episode.steps.index(step.step)].rich, names)
+        for wording in step.wordings:
+            reading = read_instruction(wording, names)
+            assert (reading.directions, reading.gripper) == (label.directions, label.gripper), wording
+    with pytest.raises(ConfigError, match="instruction_field must be one of"):
+        load_recipe(write_recipe(tmp_path, "reworded_simple", rewordings=2, instruction_field="simple"))

@@ -20,7 +20,7 @@ ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "acto
               "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
               "actor_approach_yaw_colour", "finetune_dagger_gentle_two", "actor_refine_closed_colour",
               "finetune_dagger_closed", "finetune_dagger_mix_two", "actor_refine_presses_colour",
-              "finetune_dagger_presses")
+              "finetune_dagger_presses", "finetune_dagger_reworded")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
@@ -110,6 +110,11 @@ def test_the_colour_jittered_dagger_recipes_differ_from_the_measured_ones_in_col
     assert dataclasses.replace(tune_presses, stage_two_closed=None) == mix
     for refiner in (presses.stage_two_closed, tune_presses.stage_two_closed):
         assert refiner.refine_closed_moves and 0 < refiner.refine_closed_below_width_m < 0.01
+    # The reworded fine-tune: finetune_dagger_presses in full, each real crop's repeats in other words.
+    reworded, plain = (load_recipe(TRAINING_DIR / f"{n}.yaml") for n in ("finetune_dagger_reworded",
+                                                                          "finetune_dagger_presses"))
+    assert reworded.actor() == tune_presses and reworded.rewordings == reworded.store_repeats - 1
+    assert dataclasses.replace(reworded, name=plain.name, rewordings=0) == plain
 
 
 def test_paper_recipes_carry_the_papers_numbers():
