@@ -20,7 +20,8 @@ ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "acto
               "actor_two_stage_long", "actor_approach_yaw", "actor_dagger", "finetune_dagger", "actor_dagger_colour",
               "actor_approach_yaw_colour", "finetune_dagger_gentle_two", "actor_refine_closed_colour",
               "finetune_dagger_closed", "finetune_dagger_mix_two", "actor_refine_presses_colour",
-              "finetune_dagger_presses", "finetune_dagger_reworded")
+              "finetune_dagger_presses", "finetune_dagger_reworded",
+              "finetune_dagger_reworded_base")
 # More epochs of a trained tiny supervisor, in full.
 CONTINUE = ("supervisor_continue", "supervisor_help", "supervisor_help_repeat", "supervisor_help_continue")
 
@@ -115,6 +116,12 @@ def test_the_colour_jittered_dagger_recipes_differ_from_the_measured_ones_in_col
                                                                           "finetune_dagger_presses"))
     assert reworded.actor() == tune_presses and reworded.rewordings == reworded.store_repeats - 1
     assert dataclasses.replace(reworded, name=plain.name, rewordings=0) == plain
+    base, dagger = (load_recipe(TRAINING_DIR / f"{n}.yaml") for n in ("finetune_dagger_reworded_base",
+                                                                       "finetune_dagger"))
+    assert dataclasses.replace(base, name=dagger.name, rewordings=0) == dagger and base.rewordings == 7
+    one = base.actor()  # the refiners' recipe keeps the base's stage one (its steps: the base's 6 epochs)
+    assert dataclasses.replace(reworded.actor(), stage_two=None, stage_two_closed=None) == dataclasses.replace(
+        one, stage_two=None, train=dataclasses.replace(one.train, steps=4080))
 
 
 def test_paper_recipes_carry_the_papers_numbers():
