@@ -7,7 +7,9 @@ A closed-loop episode that stops at its first keyframe says only that it stopped
 twin to each seed, asks the served actor (test-time augmentation as backend.yaml sets it) for its
 first waypoint from home with the oracle's first instruction, once with stage one alone and once
 refined by stage two, and tables per goal object the median position and grasp-yaw errors against
-the expert's first keyframe and how many land within the evaluation's reach tolerance. The seeds
+the expert's first keyframe and how many land within the evaluation's reach tolerance;
+`--wordings N` asks each seed in N of the oracle's wordings and tables how far the words alone move
+each stage's answer. The seeds
 run from --seed (default 100): keep them away from the evaluation's (seed group 0 is seeds 0-19).
 """
 
@@ -24,9 +26,12 @@ from racer_real.dataset.schema import grasp_angle_deg
 from racer_real.errors import ConfigError
 
 
-def first_approaches(checkpoint_dir, scenario, task: str, seeds: range, progress: bool = True) -> list[dict]:
+def first_approaches(checkpoint_dir, scenario, task: str, seeds: range, progress: bool = True,
+                     wordings: int = 1) -> list[dict]:
     """One record per seed: the goal object and each stage's distance (m) and grasp angle (deg) from
-    the expert's first keyframe."""
+    the expert's first keyframe, told in the oracle's wording 0. With `wordings` > 1 the same
+    instruction in that many wordings (the oracle's seeds 0, 1, ...), and each stage's `spread_m`:
+    the answers' mean distance from their mean, what the words alone move them."""
     from racer_real.actor import ActorPolicy
     from racer_real.evaluation.instructor import ExpertInstructor
     from racer_real.runtime.environment import SimEnvironment
@@ -41,22 +46,29 @@ def first_approaches(checkpoint_dir, scenario, task: str, seeds: range, progress
     stage_one_policy = ActorPolicy(stage_one, p.model, p.inputs.language, p.device, augmentations=p.augmentations,
                                    least_turn=p.least_turn)
     station = DrakeStation(scenario, task=task, seed=0)
-    instructor = ExpertInstructor("oracle")
+    instructors = [ExpertInstructor("oracle", seed=w) for w in range(wordings)]
     records = []
     for seed in progress_bar(seeds, desc="first approaches", disable=not progress):
         station.reset(seed=seed)
         env = SimEnvironment(station, episode_id=f"first-approach-{seed}")
-        instructor.start(env)
         observation, goal = env.observe(), env.goal
-        text = instructor.before_step(observation, goal)
+        texts = []
+        for instructor in instructors:
+            instructor.start(env)
+            texts.append(instructor.before_step(observation, goal))
         keyframe = station.expert_keyframes()[0]
         record = {"seed": seed, "goal": goal, "object": str(station.variation.target[0])}
         for stage, policy in (("stage_one", stage_one_policy), ("stage_two", refined_policy)):
-            w = policy.predict(observation, goal, text)
+            answers = [policy.predict(observation, goal, text) for text in texts]
+            w = answers[0]
             record[stage] = {"translation_m": float(np.linalg.norm(w.position - keyframe.position)),
                              "rotation_deg": float(grasp_angle_deg(w.quat_xyzw, keyframe.quat_xyzw))}
+            if wordings > 1:
+                positions = np.array([a.position for a in answers])
+                record[stage]["spread_m"] = float(np.linalg.norm(positions - positions.mean(0), axis=1).mean())
         records.append(record)
-    instructor.close()
+    for instructor in instructors:
+        instructor.close()
     return records
 
 
@@ -74,17 +86,23 @@ def summarize(records: list[dict], reach_tolerance: tuple[float, float]) -> list
             d = np.array([r[stage]["rotation_deg"] for r in group])
             row[stage] = {"median_translation_m": float(np.median(m)), "median_rotation_deg": float(np.median(d)),
                           "reached": int(((m <= metres) & (d <= degrees)).sum())}
+            if "spread_m" in group[0][stage]:
+                row[stage]["median_spread_m"] = float(np.median([r[stage]["spread_m"] for r in group]))
         rows.append(row)
     return rows
 
 
 def format_table(rows: list[dict]) -> str:
+    spread = bool(rows) and "median_spread_m" in rows[0]["stage_one"]
+    extra = " | stage one / with stage two: cm moved by the wording (median)" if spread else ""
     lines = ["| goal object | seeds | stage one: cm / deg (median), reached "
-             "| with stage two: cm / deg (median), reached |", "|---|---|---|---|"]
+             f"| with stage two: cm / deg (median), reached{extra} |", "|---|---|---|---|" + ("---|" if spread else "")]
     for row in rows:
         cells = [f"{100 * row[s]['median_translation_m']:.1f} / {row[s]['median_rotation_deg']:.1f}, "
                  f"{row[s]['reached']}" for s in ("stage_one", "stage_two")]
-        lines.append(f"| {row['object']} | {row['n']} | {cells[0]} | {cells[1]} |")
+        if spread:
+            cells.append(" / ".join(f"{100 * row[s]['median_spread_m']:.2f}" for s in ("stage_one", "stage_two")))
+        lines.append(f"| {row['object']} | {row['n']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -96,6 +114,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=100, help="how many seeds, from --seed on (default 100)")
     parser.add_argument("--reach-tolerance", type=float, nargs=2, default=(0.02, 6.0), metavar=("M", "DEG"),
                         help="as evaluate's: within this distance and grasp angle counts as reached (default 0.02 6)")
+    parser.add_argument("--wordings", type=int, default=1,
+                        help="ask each seed in this many of the oracle's wordings and table how far the words alone "
+                             "move each stage's answer (default 1: wording 0 only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_common_args(parser)
     parser.set_defaults(seed=100, domain="real")
@@ -105,10 +126,13 @@ def _parser() -> argparse.ArgumentParser:
 def _body(args) -> dict:
     if args.episodes < 1:
         raise ConfigError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.wordings < 1:
+        raise ConfigError(f"--wordings must be at least 1, got {args.wordings}")
     if min(args.reach_tolerance) <= 0:
         raise ConfigError(f"--reach-tolerance needs a positive distance and angle, got {args.reach_tolerance}")
     records = first_approaches(args.checkpoint, scenario_from_args(args), args.task,
-                               range(args.seed, args.seed + args.episodes), progress=not args.no_progress)
+                               range(args.seed, args.seed + args.episodes), progress=not args.no_progress,
+                               wordings=args.wordings)
     rows = summarize(records, tuple(args.reach_tolerance))
     metres, degrees = args.reach_tolerance
     print(f"{args.checkpoint}, {args.task}, domain {args.domain}, seeds {args.seed}-{args.seed + args.episodes - 1}: "

@@ -52,6 +52,12 @@ def test_both_stages_are_scored_per_goal_object(tmp_path, capsys):
                                        "--json", str(out)]) == 0
     assert all(r[s]["reached"] == r["n"] for r in json.loads(out.read_text())["objects"]
                for s in ("stage_one", "stage_two"))
+    # Two wordings of each first instruction: how far the words alone move each stage's answer.
+    assert first_approach.main(args + ["--seed", "3", "--episodes", "2", "--wordings", "2", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert all(r[s]["spread_m"] > 0 for r in result["seeds"] for s in ("stage_one", "stage_two"))
+    assert all("median_spread_m" in r["stage_one"] for r in result["objects"])
+    assert "cm moved by the wording" in capsys.readouterr().out
 
 
 def test_bad_input_exits_2_with_the_reason(tmp_path, capsys):
@@ -60,5 +66,7 @@ def test_bad_input_exits_2_with_the_reason(tmp_path, capsys):
     assert "no two-stage actor" in capsys.readouterr().err
     assert first_approach.main([str(one_stage.root), "--episodes", "0"]) == 2
     assert "--episodes" in capsys.readouterr().err
+    assert first_approach.main([str(one_stage.root), "--wordings", "0"]) == 2
+    assert "--wordings" in capsys.readouterr().err
     assert first_approach.main([str(tmp_path / "missing"), "--episodes", "1"]) == 2
     assert "backend.yaml" in capsys.readouterr().err
