@@ -12,7 +12,9 @@
 # Then ft_colour's stage two again on the real crops half and half with the sim ones (runs/ft_s2mix,
 # finetune_dagger_mix_two.yaml) and a refiner of the presses beside it (runs/dagger_colour_presses,
 # runs/ft_presses: actor_refine_presses_colour.yaml, finetune_dagger_presses.yaml), both evaluated
-# into out/sim_to_real_colour_presses (about an hour more).
+# into out/sim_to_real_colour_presses (about an hour more); then both refiners, and stage one too,
+# fine-tuned with each real crop's repeats in other words (runs/ft_reworded, runs/ft_reworded_all),
+# evaluated in two wordings into out/sim_to_real_colour_reworded (about 1.5 hours more).
 #
 # About 4 hours on a 2-core VM. One stage at a time: the recipes train on both cores (torch_threads: 2,
 # whose OpenMP threads spin-wait beside another busy process), the recorders run one per core.
@@ -173,4 +175,20 @@ results=out/sim_to_real_colour_presses
 stage evaluate_presses $py.evaluate --checkpoint mix_two=runs/ft_s2mix --checkpoint presses=runs/ft_presses \
   --task all --episodes 20 --seeds 0 --goal-change-fraction 0 --domain real --instructions oracle --workers 2 \
   --out $results --json $results/result.json
+cat $results/results.md
+# Each real crop's repeats told in other words (training/finetune_dagger_reworded*.yaml, docs/training.md
+# "Other words"): the two refiners on ft_colour's stage one, then stage one reworded as well.
+stage ft_reworded finetune_on_copy ft_colour dagger_colour_presses finetune_dagger_reworded ft_reworded stage_two
+stage ft_colour_rw $py.finetune --from-sim runs/dagger_colour_two data/real15 --replay data/dagger540 \
+  --out runs/ft_colour_rw --recipe "$main/training/finetune_dagger_reworded_base.yaml" --part actor --no-progress
+stage ft_colour_rw_pose serve_as_measured runs/ft_colour_rw
+stage ft_reworded_all finetune_on_copy ft_colour_rw dagger_colour_presses finetune_dagger_reworded ft_reworded_all \
+  stage_two
+results=out/sim_to_real_colour_reworded
+for wording in 0 1; do
+  stage evaluate_reworded_$wording $py.evaluate --checkpoint presses=runs/ft_presses \
+    --checkpoint reworded=runs/ft_reworded --checkpoint reworded_all=runs/ft_reworded_all --task all --episodes 20 \
+    --seeds 0 --goal-change-fraction 0 --domain real --instructions oracle --seed $wording --workers 2 \
+    --out $results --json $results/result_$wording.json
+done
 cat $results/results.md
