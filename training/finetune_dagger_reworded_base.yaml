@@ -1,6 +1,8 @@
 # finetune_dagger with `rewordings: 7`: each repeat of a step in an epoch (the corrections x3, the far
 # approaches x3, the rarer tasks balanced) after the first is told its move in another wording. Stage
 # one of finetune_dagger_reworded's chain: its stage two is replaced by that recipe's two refiners.
+# Measured with them (runs/ft_reworded_all): 67.5% / 66.2% in wordings 0 / 1, no better than the
+# refiners reworded alone (68.8% / 66.2%).
 # Stage one's first answer moves 0.4-0.7 cm with the oracle's wording alone, the refined one 0.15-0.26
 # cm (runs/ft_presses, 6 seeds x 4 wordings per task; `evaluation.first_approach --wordings 4`).
 #   python -m racer_real.finetune --from-sim runs/dagger_colour_two data/real15 --replay data/dagger540 \
