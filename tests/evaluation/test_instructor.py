@@ -177,4 +177,3 @@ def test_a_press_that_did_not_click_is_asked_for_again():
     counts = oracle.reach_counts()
     assert counts["first_tries"] - counts["first_reached"] == 1 and counts["retry_reached"] == 1, counts
     oracle.close()
-

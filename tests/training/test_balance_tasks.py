@@ -263,6 +263,7 @@ def test_actor_epochs_count_each_stages_own_samples(store, tmp_path):
 def test_rewordings_tell_a_steps_repeats_its_move_in_other_words(store, tmp_path):
     """The same weights told other words scored 61.2% and 52.5%: with `rewordings`, each repeat of
     a step after the first takes another template wording of the same move; one cloud behind all."""
+    from racer_real.actor.language import format_language
     from racer_real.annotation.context import step_contexts
     from racer_real.annotation.template import annotate_template
     from racer_real.errors import ConfigError
@@ -282,10 +283,9 @@ def test_rewordings_tell_a_steps_repeats_its_move_in_other_words(store, tmp_path
         told.setdefault(id(sample.points), []).append(sample.language)
     assert len(told) == len(data.train_steps)
     for step, languages in zip(data.train_steps, told.values()):
-        assert languages[0] == f"Task goal: {step.goal}.\nCurrent instruction: {step.instruction}."
+        assert languages[0] == format_language(step.goal, step.instruction)
         assert len(languages) == (1 if step.replayed else 3) and len(set(languages)) == len(languages)
-    assert [s.language for s in data.val] == [f"Task goal: {s.goal}.\nCurrent instruction: {s.instruction}."
-                                              for s in data.val_steps]
+    assert [s.language for s in data.val] == [format_language(s.goal, s.instruction) for s in data.val_steps]
     # Other words, the same move: each rewording reads back as the template's own label of the step.
     episode = split.train[0]
     objects = episode.info.scene_objects
