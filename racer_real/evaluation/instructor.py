@@ -4,8 +4,12 @@
   from the current state to the scripted expert's next keyframe, with a failure analysis when the
   last motion missed the keyframe it was asked for: the language the actor was trained on, for
   measuring the actor alone. A keyframe reached where nothing happened (a press that did not
-  click, `Task.acted`) is asked for again from the keyframe before it (above the button). The
-  supervisor is not asked (an operator instruction overrides it).
+  click, `Task.acted`) is asked for again from the keyframe before it (above the button). An item
+  to pick that a miss knocked away or dropped (`Task.loose_items`: out of the hand, and 3 cm from
+  where it lay or was last held, or out of the hand while the plan still carries it) is planned for
+  again where it lies, as a supervisor looking at the scene would: told to go back to the empty
+  spot, the arm was asked for moves that lead nowhere. The supervisor is not asked (an operator
+  instruction overrides it).
 - ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
   when its directions, gripper action or target objects disagree with the expert's (read back by
   `racer_real.language.semantics`, the supervisor's accuracy measure), replaces it with a simple
@@ -22,6 +26,8 @@ import dataclasses
 import logging
 import math
 
+import numpy as np
+
 from racer_real.annotation.context import step_contexts
 from racer_real.annotation.template import rich_instructions, simple_instruction, step_rng
 from racer_real.contracts import Observation, Waypoint
@@ -35,6 +41,7 @@ from racer_real.serving.protocol import StepRequest
 logger = logging.getLogger(__name__)
 
 INSTRUCTION_SOURCES = ("supervisor", "oracle", "human")
+DISPLACED_M = 0.03  # an item this far (horizontally) from where the plan found it has been moved
 
 
 @dataclasses.dataclass
@@ -73,7 +80,9 @@ class ExpertInstructor:
         self._station = None
         self._sim_episode = None
         self._wording_key = ""
-        self._scene_objects: tuple = ()  # where the objects were when the episode began
+        self._scene_objects: tuple = ()  # where the objects were when the episode (or its last plan) began
+        self._expected_at: dict[str, np.ndarray] = {}  # loose item -> xy where it lay or was last held
+        self._was_held: set[str] = set()  # loose items the hand has held under the current plan
         self._history: list[Step] = []  # executed steps of this episode (state + the waypoint executed)
         self._asked: Waypoint | None = None  # the expert keyframe the last instruction described
         self._asked_from: Waypoint | None = None  # ... and where the arm was then
@@ -92,9 +101,35 @@ class ExpertInstructor:
         # Labelled with the objects where they were at the start, as the recorder stores them for
         # `annotate`: every step re-labels the whole history, and with the objects where they are
         # now, a grasp recomputed once its item is up at the shelf "held" the shelf instead.
-        self._scene_objects = tuple(self._station.task.scene_objects(self._station))
-        self._history, self._asked, self._asked_from, self._moved, self._asked_again = [], None, None, False, False
+        self._begin_plan()
+        self._asked, self._asked_from, self._moved, self._asked_again = None, None, False, False
         self._reach = _ReachCounts()
+
+    def _begin_plan(self) -> None:
+        """The scene as it is now is where the telling starts: its objects, no history."""
+        station = self._station
+        self._scene_objects = tuple(station.task.scene_objects(station))
+        self._expected_at = {body: station.body_pose(body)[:2, 3].copy()
+                             for body in station.task.loose_items(station.variation)}
+        self._was_held, self._history = set(), []
+
+    def _replanned(self) -> bool:
+        """Plan again in the robot's own scene when a loose item lies elsewhere, out of the hand."""
+        station, carrying = self._station, not self._asked.gripper_open
+        moved = []
+        for body, xy in self._expected_at.items():
+            now = station.body_pose(body)[:2, 3]
+            if station.task.holding(station, body):
+                self._expected_at[body] = now.copy()
+                self._was_held.add(body)
+            elif np.linalg.norm(now - xy) > DISPLACED_M or (carrying and body in self._was_held):
+                moved.append(body)
+        if not moved:
+            return False
+        logger.info("%s moved out of the hand: planned again where it lies", ", ".join(moved))
+        self.expert.replan(self._sim_episode.episode_id, list(station.expert_keyframes()))
+        self._begin_plan()
+        return True
 
     def reach_counts(self) -> dict[str, int]:
         """This episode's motions so far, judged when the next instruction is written: how many
@@ -136,6 +171,7 @@ class ExpertInstructor:
         request = StepRequest(request_id="instructor", session=self._sim_episode.episode_id, deadline_s=math.inf,
                               goal=goal, prev_instruction="", operator_instruction=None, observation=observation,
                               episode=self._sim_episode)
+        replanned = self._asked is not None and self._replanned()
         reply = self.expert.step(request)
         if reply.waypoint is None:
             return None
@@ -143,8 +179,9 @@ class ExpertInstructor:
         if self._moved and self._asked is not None:
             reached = self.expert.done(observation, self._asked, self._asked_from)
             self._reach.count(retry=self._asked_again, reached=reached)
-            self._asked_again = not reached
-            if not reached:
+            # A new plan's first keyframe is a first try, and what the last motion missed is moot.
+            self._asked_again = not reached and not replanned
+            if not reached and not replanned:
                 reason = failure_reason(as_waypoint(observation), self._asked) or ""
         self._asked, self._asked_from, self._moved = reply.waypoint, as_waypoint(observation), False
         current = Step.from_observation(observation, reply.waypoint, failure_reason=reason)

@@ -202,6 +202,15 @@ class ScriptedExpertBackend(PolicyBackend):
             if _acts_on_scene(plan.keyframes[j], previous):
                 return
 
+    def replan(self, episode_id: str, keyframes: list[Waypoint]) -> None:
+        """Start `episode_id`'s plan over with `keyframes`, planned in the robot's own scene by who
+        watches it (the evaluation's instructor, once the item to pick was dropped or knocked away:
+        this backend's twin cannot see that). A later goal change still replans in this twin, from
+        the keyframes reached, where the item was never dropped."""
+        plan = self._plans[episode_id]
+        plan.reached_before += plan.keyframes[:plan.next_index]
+        plan.keyframes, plan.next_index = list(keyframes), 0
+
     def _change_goal(self, plan: _Plan, goal: str) -> str:
         twin = self._twin(plan.task)
         variation = variation_for_goal(twin.task, goal)

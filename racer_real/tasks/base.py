@@ -78,6 +78,20 @@ class Task(abc.ABC):
         where the pose says it all."""
         return True
 
+    def loose_items(self, variation: Variation) -> tuple[str, ...]:
+        """Bodies the expert's plan for `variation` is built around that a miss can knock over or drop
+        (the item to pick). The evaluation's instructor replans when one lies elsewhere, out of the
+        hand. None by default: drawers and buttons do not wander off."""
+        return ()
+
+    def holding(self, station: "DrakeStation", body: str) -> bool:
+        """The closed hand holds `body`: the fingers stopped on something and it is between them (its
+        centre within 3 cm of the hand's axis; the hand may grip it above its centre)."""
+        state = station.arm.get_state()
+        p = station.body_pose(body)[:3, 3]
+        return (not state.gripper_open and state.gripper_width_m > 0.01
+                and np.linalg.norm(p[:2] - state.X_BaseEE[:2, 3]) < 0.03)
+
     def on_step(self, station: "DrakeStation") -> None:
         """Called every simulation step (e.g. to record button presses); cheap by default."""
 

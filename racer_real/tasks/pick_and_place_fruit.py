@@ -72,6 +72,9 @@ class PickAndPlaceFruit(Task):
         fruit, container = variation.target
         return self._in_container(station, fruit, container) and station.arm.get_state().gripper_open
 
+    def loose_items(self, variation) -> tuple[str, ...]:
+        return (variation.target[0],)
+
     def expert(self, station, variation) -> list[Waypoint]:
         fruit, container = variation.target
         X_fruit = station.body_pose(fruit)

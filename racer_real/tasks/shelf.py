@@ -118,11 +118,8 @@ class PutItemOnShelf(Task):
         """Standing, not lying on its side: a tipped-over item on the right level is no success."""
         return station.body_pose(_body(item))[2, 2] > np.cos(np.radians(UPRIGHT_TOLERANCE_DEG))
 
-    def _holding(self, station, item: str) -> bool:
-        state = station.arm.get_state()
-        p_item = station.body_pose(_body(item))[:3, 3]
-        return (not state.gripper_open and state.gripper_width_m > 0.01
-                and np.linalg.norm(p_item[:2] - state.X_BaseEE[:2, 3]) < 0.03)
+    def loose_items(self, variation) -> tuple[str, ...]:
+        return (_body(variation.target[0]),)
 
     # -- expert -----------------------------------------------------------------------------------
     def expert(self, station, variation) -> list[Waypoint]:
@@ -133,7 +130,7 @@ class PutItemOnShelf(Task):
         shelf_top = X_shelf[2, 3] + TIER_TOPS_M[-1]
         X_item = station.body_pose(_body(item))
         keyframes: list[Waypoint] = []
-        if self._holding(station, item):
+        if self.holding(station, _body(item)):
             X_ee = station.arm.get_state().X_BaseEE
         else:
             X_now = station.arm.get_state().X_BaseEE

@@ -84,6 +84,9 @@ class StackBlocks(Task):
         return (not state.gripper_open and state.gripper_width_m > 0.01
                 and np.linalg.norm(p - state.X_BaseEE[:3, 3]) < 0.03)
 
+    def loose_items(self, variation) -> tuple[str, ...]:
+        return (_body(variation.target[0]),)
+
     def expert(self, station, variation) -> list[Waypoint]:
         top, bottom = variation.target
         keyframes: list[Waypoint] = []

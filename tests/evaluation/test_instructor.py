@@ -177,3 +177,65 @@ def test_a_press_that_did_not_click_is_asked_for_again():
     counts = oracle.reach_counts()
     assert counts["first_tries"] - counts["first_reached"] == 1 and counts["retry_reached"] == 1, counts
     oracle.close()
+
+
+def test_an_item_knocked_away_is_planned_for_where_it_lies():
+    # A lemon that slipped out of a grasp rolled 16 cm away, and the oracle kept asking the closed
+    # hand back down to where it had been for the 16 steps left. The instructor watches the robot's
+    # twin and plans again from the item's new place.
+    station, env, oracle = _started("oracle", "instructor-knocked")
+    fruit = station.variation.target[0]
+    names = [o.name for o in station.task.scene_objects(station)]
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    station.arm.execute(oracle._asked)  # above the fruit
+    oracle.executed(obs, oracle._asked)
+    X = station.body_pose(fruit)
+    X[1, 3] += 0.07  # knocked 7 cm to the side
+    station.set_body_pose(fruit, X)
+    station.advance(0.3)
+    moved_to = station.body_pose(fruit)[:2, 3]
+    texts = []
+    for _ in range(8):
+        obs = env.observe()
+        text = oracle.before_step(obs, env.goal)
+        if text is None:
+            break
+        texts.append(text)
+        if len(texts) == 1:  # go above the item where it lies, a first try: nothing to explain
+            assert oracle._asked.gripper_open and np.linalg.norm(oracle._asked.position[:2] - moved_to) < 0.01, text
+            assert "ended up" not in text and read_instruction(text, names).gripper != "close", text
+        station.arm.execute(oracle._asked)
+        oracle.executed(obs, oracle._asked)
+        if station.task_success():
+            break
+    assert station.task_success(), texts
+    assert len(texts) == 5, texts  # the new plan's five motions (approach, grasp, lift, over, release)
+    assert oracle.reach_counts()["retries"] == 0
+    oracle.close()
+
+
+def test_an_item_dropped_during_the_carry_is_picked_up_again():
+    # Out of the hand straight below where it was held (nearer than the 3 cm that calls an item
+    # moved), the oracle would go on carrying an empty hand to the tray.
+    station, env, oracle = _started("oracle", "instructor-dropped")
+    fruit = station.variation.target[0]
+    for _ in range(3):  # above the fruit, grasp, lift: the fruit in the hand
+        obs = env.observe()
+        oracle.before_step(obs, env.goal)
+        station.arm.execute(oracle._asked)
+        oracle.executed(obs, oracle._asked)
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)  # over the tray, the fruit still held
+    carry = oracle._asked
+    assert not carry.gripper_open and station.task.holding(station, fruit)
+    X = station.body_pose(fruit)
+    X[2, 3] = station.body_pose(fruit)[2, 3] - 0.12  # it slips out, down onto the table
+    station.set_body_pose(fruit, X)
+    station.advance(0.5)
+    assert not station.task.holding(station, fruit)
+    oracle.executed(obs, Waypoint.from_pose(obs.X_BaseEE, gripper_open=False, ignore_collision=False))  # it stayed
+    oracle.before_step(env.observe(), env.goal)
+    assert oracle._asked.gripper_open, "the next move goes back above the fruit, open"
+    assert np.linalg.norm(oracle._asked.position[:2] - station.body_pose(fruit)[:2, 3]) < 0.01
+    oracle.close()
