@@ -14,7 +14,8 @@
 # runs/ft_presses: actor_refine_presses_colour.yaml, finetune_dagger_presses.yaml), both evaluated
 # into out/sim_to_real_colour_presses (about an hour more); then both refiners, and stage one too,
 # fine-tuned with each real crop's repeats in other words (runs/ft_reworded, runs/ft_reworded_all),
-# evaluated in two wordings into out/sim_to_real_colour_reworded (about 1.5 hours more).
+# evaluated in two wordings into out/sim_to_real_colour_reworded (about 1.5 hours more); last, the three
+# rows again under the oracle that plans anew for a dropped item, into out/sim_to_real_colour_replan.
 #
 # About 4 hours on a 2-core VM. One stage at a time: the recipes train on both cores (torch_threads: 2,
 # whose OpenMP threads spin-wait beside another busy process), the recorders run one per core.
@@ -188,6 +189,16 @@ results=out/sim_to_real_colour_reworded
 for wording in 0 1; do
   stage evaluate_reworded_$wording $py.evaluate --checkpoint presses=runs/ft_presses \
     --checkpoint reworded=runs/ft_reworded --checkpoint reworded_all=runs/ft_reworded_all --task all --episodes 20 \
+    --seeds 0 --goal-change-fraction 0 --domain real --instructions oracle --seed $wording --workers 2 \
+    --out $results --json $results/result_$wording.json
+done
+cat $results/results.md
+# The oracle that plans again for an item a miss knocked away or dropped (docs/evaluation.md): the
+# three rows of the table, sim only / scratch / from sim (the reworded refiners), in both wordings.
+results=out/sim_to_real_colour_replan
+for wording in 0 1; do
+  stage evaluate_replan_$wording $py.evaluate --checkpoint sim_only=runs/$pose \
+    --checkpoint scratch=runs/scratch_dagger --checkpoint reworded=runs/ft_reworded --task all --episodes 20 \
     --seeds 0 --goal-change-fraction 0 --domain real --instructions oracle --seed $wording --workers 2 \
     --out $results --json $results/result_$wording.json
 done

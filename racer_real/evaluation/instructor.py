@@ -6,8 +6,8 @@
   measuring the actor alone. A keyframe reached where nothing happened (a press that did not
   click, `Task.acted`) is asked for again from the keyframe before it (above the button). An item
   to pick that a miss knocked away or dropped (`Task.loose_items`: out of the hand, and 3 cm from
-  where it lay or was last held, or out of the hand while the plan still carries it) is planned for
-  again where it lies, as a supervisor looking at the scene would: told to go back to the empty
+  where it lay or was last held, or out of the hand while the plan has it grasped or carried and
+  the hand held it once or shut on nothing) is planned for again where it lies, as a supervisor looking at the scene would: told to go back to the empty
   spot, the arm was asked for moves that lead nowhere. The supervisor is not asked (an operator
   instruction overrides it).
 - ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
@@ -42,6 +42,7 @@ logger = logging.getLogger(__name__)
 
 INSTRUCTION_SOURCES = ("supervisor", "oracle", "human")
 DISPLACED_M = 0.03  # an item this far (horizontally) from where the plan found it has been moved
+SHUT_M = 0.005  # fingers closer than this hold nothing: they closed past every item
 
 
 @dataclasses.dataclass
@@ -116,13 +117,16 @@ class ExpertInstructor:
     def _replanned(self) -> bool:
         """Plan again in the robot's own scene when a loose item lies elsewhere, out of the hand."""
         station, carrying = self._station, not self._asked.gripper_open
+        hand = station.arm.get_state()
+        shut_on_nothing = not hand.gripper_open and hand.gripper_width_m < SHUT_M
         moved = []
         for body, xy in self._expected_at.items():
             now = station.body_pose(body)[:2, 3]
             if station.task.holding(station, body):
                 self._expected_at[body] = now.copy()
                 self._was_held.add(body)
-            elif np.linalg.norm(now - xy) > DISPLACED_M or (carrying and body in self._was_held):
+            elif (np.linalg.norm(now - xy) > DISPLACED_M
+                  or (carrying and (body in self._was_held or shut_on_nothing))):
                 moved.append(body)
         if not moved:
             return False

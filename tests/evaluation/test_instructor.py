@@ -239,3 +239,26 @@ def test_an_item_dropped_during_the_carry_is_picked_up_again():
     assert oracle._asked.gripper_open, "the next move goes back above the fruit, open"
     assert np.linalg.norm(oracle._asked.position[:2] - station.body_pose(fruit)[:2, 3]) < 0.01
     oracle.close()
+
+
+def test_a_grasp_that_shut_on_nothing_is_asked_again_from_above_the_item():
+    # Closed 5 cm above the banana, the fingers met nothing; the oracle asked the shut hand down a
+    # little "to carry the banana to the green tray", and the actor, holding nothing, carried on.
+    station, env, oracle = _started("oracle", "instructor-shut")
+    fruit = station.variation.target[0]
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    above = oracle._asked
+    station.arm.execute(above)
+    oracle.executed(obs, above)
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    grasp = oracle._asked
+    assert not grasp.gripper_open
+    high = dataclasses.replace(grasp, position=grasp.position + np.array([0.0, 0.0, 0.05]))
+    station.arm.execute(high)
+    oracle.executed(obs, high)
+    assert not station.task.holding(station, fruit)
+    oracle.before_step(env.observe(), env.goal)
+    assert oracle._asked.gripper_open and oracle._asked.position[2] > grasp.position[2] + 0.05, oracle._asked
+    oracle.close()
