@@ -7,9 +7,9 @@
   click, `Task.acted`) is asked for again from the keyframe before it (above the button). An item
   to pick that a miss knocked away or dropped (`Task.loose_items`: out of the hand, and 3 cm from
   where it lay or was last held, or out of the hand while the plan has it grasped or carried and
-  the hand held it once or shut on nothing) is planned for again where it lies, as a supervisor looking at the scene would: told to go back to the empty
-  spot, the arm was asked for moves that lead nowhere. The supervisor is not asked (an operator
-  instruction overrides it).
+  the hand held it once or shut on nothing) is planned for again where it lies, as a supervisor
+  looking at the scene would: told to go back to the empty spot, the arm was asked for moves that
+  lead nowhere. The supervisor is not asked (an operator instruction overrides it).
 - ``human``: RACER+H. The supervisor speaks first; the scripted human reads its instruction and,
   when its directions, gripper action or target objects disagree with the expert's (read back by
   `racer_real.language.semantics`, the supervisor's accuracy measure), replaces it with a simple
@@ -51,6 +51,7 @@ class _ReachCounts:
     first_reached: int = 0
     retries: int = 0
     retry_reached: int = 0
+    replans: int = 0  # plans made again for a loose item knocked away or dropped
 
     def count(self, *, retry: bool, reached: bool) -> None:
         if retry:
@@ -130,10 +131,22 @@ class ExpertInstructor:
                 moved.append(body)
         if not moved:
             return False
-        logger.info("%s moved out of the hand: planned again where it lies", ", ".join(moved))
+        logger.info("%s: %s out of the hand and moved: planned again where it lies", self._sim_episode.episode_id,
+                    ", ".join(moved))
         self.expert.replan(self._sim_episode.episode_id, list(station.expert_keyframes()))
         self._begin_plan()
+        self._reach.replans += 1
         return True
+
+    @property
+    def asked(self) -> Waypoint | None:
+        """The expert keyframe the last instruction described (None before the first)."""
+        return self._asked
+
+    @property
+    def asking_again(self) -> bool:
+        """The last instruction asked again for a keyframe the arm had missed (a retry)."""
+        return self._asked_again
 
     def reach_counts(self) -> dict[str, int]:
         """This episode's motions so far, judged when the next instruction is written: how many

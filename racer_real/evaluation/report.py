@@ -58,6 +58,7 @@ def summarise(records: list[dict]) -> dict:
                           # were told, on the first try and when asked again after a miss
                           "first_try_reach_rate": _rate(reach[variant], "first_reached", "first_tries"),
                           "retry_reach_rate": _rate(reach[variant], "retry_reached", "retries"),
+                          "replans": reach[variant]["replans"],  # for items knocked away or dropped
                           # the supervisor's calls for help against the twin's ground truth at the end:
                           # how many were right (the scene was ruined) and how many ruined scenes got one
                           "help": dict(help_counts[variant]),

@@ -99,12 +99,14 @@ def test_the_table_says_how_often_the_told_keyframe_is_reached_first_try_and_aft
         return {"variant": variant, "task": "open_drawer", "seed_group": 0, "index": index, "goal_change": False,
                 "success": success, "motions": 5, "interventions": 0, "reach": reach}
     records = [record("ORACLE", 0, True, {"first_tries": 3, "first_reached": 3, "retries": 0, "retry_reached": 0}),
-               record("ORACLE", 1, False, {"first_tries": 1, "first_reached": 0, "retries": 10, "retry_reached": 1}),
+               record("ORACLE", 1, False, {"first_tries": 1, "first_reached": 0, "retries": 10, "retry_reached": 1,
+                                           "replans": 2}),
                record("SUPERVISOR", 0, False, None)]  # no instructor: nothing judged (and older records)
     summary = summarise(records)
     assert summary["ORACLE"]["average"]["first_try_reach_rate"] == 75.0
     assert summary["ORACLE"]["average"]["retry_reach_rate"] == 10.0
     assert summary["SUPERVISOR"]["average"]["retry_reach_rate"] is None
+    assert summary["ORACLE"]["average"]["replans"] == 2 and summary["SUPERVISOR"]["average"]["replans"] == 0
     table = markdown_table(summary, ("open_drawer",))
     assert "keyframe reached: first try / after a miss" in table
     assert "| 75% / 10% |" in table and "| – / – |" in table

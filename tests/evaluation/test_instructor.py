@@ -52,10 +52,11 @@ def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss(
     assert len(texts[miss + 1]) > len(texts[miss])  # the same move, now with what went wrong first
     # Every motion but the last is judged by the next instruction: one first try missed, its retry reached.
     counts = oracle.reach_counts()
-    assert counts == {"first_tries": 4, "first_reached": 3, "retries": 1, "retry_reached": 1}, counts
+    assert counts == {"first_tries": 4, "first_reached": 3, "retries": 1, "retry_reached": 1, "replans": 0}, counts
     assert json.loads(json.dumps(counts)) == counts  # plain ints: episodes.jsonl once held "0" strings
     oracle.start(env)
-    assert oracle.reach_counts() == {"first_tries": 0, "first_reached": 0, "retries": 0, "retry_reached": 0}
+    assert oracle.reach_counts() == {"first_tries": 0, "first_reached": 0, "retries": 0, "retry_reached": 0,
+                                     "replans": 0}
     oracle.close()
 
 
@@ -211,7 +212,7 @@ def test_an_item_knocked_away_is_planned_for_where_it_lies():
             break
     assert station.task_success(), texts
     assert len(texts) == 5, texts  # the new plan's five motions (approach, grasp, lift, over, release)
-    assert oracle.reach_counts()["retries"] == 0
+    assert oracle.reach_counts()["retries"] == 0 and oracle.reach_counts()["replans"] == 1
     oracle.close()
 
 
