@@ -113,7 +113,7 @@ def summarize(moves: list[dict]) -> list[dict]:
 
 def format_table(rows: list[dict]) -> str:
     lines = ["| task | motion | hand | moves | asked (cm) | moved (cm) | along the asked move | left (cm) "
-             "| ended within the reach tolerance |", "|---|---|---|---|---|---|---|---|---|"]
+             "| ended within reach (distance) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         along = "–" if r["median_along"] is None else f"{r['median_along']:.2f}"
         lines.append(f"| {r['task']} | {r['motion']} | {r['hand']} | {r['moves']} | {100 * r['median_asked_m']:.1f} "
