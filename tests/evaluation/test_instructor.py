@@ -189,8 +189,8 @@ def test_an_item_knocked_away_is_planned_for_where_it_lies():
     names = [o.name for o in station.task.scene_objects(station)]
     obs = env.observe()
     oracle.before_step(obs, env.goal)
-    station.arm.execute(oracle._asked)  # above the fruit
-    oracle.executed(obs, oracle._asked)
+    station.arm.execute(oracle.asked)  # above the fruit
+    oracle.executed(obs, oracle.asked)
     X = station.body_pose(fruit)
     X[1, 3] += 0.07  # knocked 7 cm to the side
     station.set_body_pose(fruit, X)
@@ -204,10 +204,10 @@ def test_an_item_knocked_away_is_planned_for_where_it_lies():
             break
         texts.append(text)
         if len(texts) == 1:  # go above the item where it lies, a first try: nothing to explain
-            assert oracle._asked.gripper_open and np.linalg.norm(oracle._asked.position[:2] - moved_to) < 0.01, text
+            assert oracle.asked.gripper_open and np.linalg.norm(oracle.asked.position[:2] - moved_to) < 0.01, text
             assert "ended up" not in text and read_instruction(text, names).gripper != "close", text
-        station.arm.execute(oracle._asked)
-        oracle.executed(obs, oracle._asked)
+        station.arm.execute(oracle.asked)
+        oracle.executed(obs, oracle.asked)
         if station.task_success():
             break
     assert station.task_success(), texts
@@ -224,11 +224,11 @@ def test_an_item_dropped_during_the_carry_is_picked_up_again():
     for _ in range(3):  # above the fruit, grasp, lift: the fruit in the hand
         obs = env.observe()
         oracle.before_step(obs, env.goal)
-        station.arm.execute(oracle._asked)
-        oracle.executed(obs, oracle._asked)
+        station.arm.execute(oracle.asked)
+        oracle.executed(obs, oracle.asked)
     obs = env.observe()
     oracle.before_step(obs, env.goal)  # over the tray, the fruit still held
-    carry = oracle._asked
+    carry = oracle.asked
     assert not carry.gripper_open and station.task.holding(station, fruit)
     X = station.body_pose(fruit)
     X[2, 3] = station.body_pose(fruit)[2, 3] - 0.12  # it slips out, down onto the table
@@ -237,8 +237,8 @@ def test_an_item_dropped_during_the_carry_is_picked_up_again():
     assert not station.task.holding(station, fruit)
     oracle.executed(obs, Waypoint.from_pose(obs.X_BaseEE, gripper_open=False, ignore_collision=False))  # it stayed
     oracle.before_step(env.observe(), env.goal)
-    assert oracle._asked.gripper_open, "the next move goes back above the fruit, open"
-    assert np.linalg.norm(oracle._asked.position[:2] - station.body_pose(fruit)[:2, 3]) < 0.01
+    assert oracle.asked.gripper_open, "the next move goes back above the fruit, open"
+    assert np.linalg.norm(oracle.asked.position[:2] - station.body_pose(fruit)[:2, 3]) < 0.01
     oracle.close()
 
 
@@ -249,17 +249,17 @@ def test_a_grasp_that_shut_on_nothing_is_asked_again_from_above_the_item():
     fruit = station.variation.target[0]
     obs = env.observe()
     oracle.before_step(obs, env.goal)
-    above = oracle._asked
+    above = oracle.asked
     station.arm.execute(above)
     oracle.executed(obs, above)
     obs = env.observe()
     oracle.before_step(obs, env.goal)
-    grasp = oracle._asked
+    grasp = oracle.asked
     assert not grasp.gripper_open
     high = dataclasses.replace(grasp, position=grasp.position + np.array([0.0, 0.0, 0.05]))
     station.arm.execute(high)
     oracle.executed(obs, high)
     assert not station.task.holding(station, fruit)
     oracle.before_step(env.observe(), env.goal)
-    assert oracle._asked.gripper_open and oracle._asked.position[2] > grasp.position[2] + 0.05, oracle._asked
+    assert oracle.asked.gripper_open and oracle.asked.position[2] > grasp.position[2] + 0.05, oracle.asked
     oracle.close()
