@@ -1,8 +1,8 @@
 # finetune_dagger_presses with `rewordings: 7`: each real crop's 8 repeats are told their move in 8
 # wordings (the stored one and 7 more template phrasings) instead of 8 times the same. The same weights
 # told other words in the closed loop scored 61.2% and 52.5% (docs/evaluation.md): the hypothesis was that
-# the refiners learnt the 60 demos' words along with their moves. Stage one is finetune_dagger's (kept), both refiners are
-# fine-tuned from their sim weights. Measured (real domain, oracle, 20 per task, wordings 0 / 1):
+# the refiners learnt the 60 demos' words along with their moves. Stage one is finetune_dagger's (kept),
+# both refiners are fine-tuned from their sim weights. Measured (real domain, oracle, 20 per task, wordings 0 / 1):
 # 68.8% / 66.2% against finetune_dagger_presses' 66.2% / 65.0%, within the noise (docs/training.md,
 # "Other words"); 16 min alone. On a copy of a finished finetune_dagger folder without its stage two:
 #   cp -r runs/ft_colour runs/ft_reworded && rm -rf runs/ft_reworded/actor/stage_two

@@ -78,9 +78,11 @@ class StackBlocks(Task):
         v = station.plant.EvalBodySpatialVelocityInWorld(station.plant_context, body).translational()
         return self.stacked(station, top, bottom) and np.linalg.norm(v) < 0.02 and station.arm.get_state().gripper_open
 
-    def _holding(self, station, color: str) -> bool:
+    def holding(self, station, body: str) -> bool:
+        """A block is gripped at its centre: within 3 cm of the hand in 3-D, not only under it (the
+        block below the held one stands under the hand too)."""
         state = station.arm.get_state()
-        p = station.body_pose(_body(color))[:3, 3]
+        p = station.body_pose(body)[:3, 3]
         return (not state.gripper_open and state.gripper_width_m > 0.01
                 and np.linalg.norm(p - state.X_BaseEE[:3, 3]) < 0.03)
 
@@ -91,7 +93,7 @@ class StackBlocks(Task):
         top, bottom = variation.target
         keyframes: list[Waypoint] = []
         X_top = station.body_pose(_body(top))
-        if self._holding(station, top):
+        if self.holding(station, _body(top)):
             X_ee = station.arm.get_state().X_BaseEE
         else:
             X_now = station.arm.get_state().X_BaseEE

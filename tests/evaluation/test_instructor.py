@@ -24,6 +24,16 @@ def _started(mode: str, episode_id: str, task: str = TASK):
     return station, env, instructor
 
 
+def _told_and_done(station, env, oracle) -> Waypoint:
+    """One step: the oracle's instruction, then the arm moves to the keyframe it told."""
+    obs = env.observe()
+    oracle.before_step(obs, env.goal)
+    told = oracle.asked
+    station.arm.execute(told)
+    oracle.executed(obs, told)
+    return told
+
+
 def test_oracle_instructions_lead_an_obedient_arm_to_success_and_explain_a_miss():
     station, env, oracle = _started("oracle", "instructor-test")
     names = [o.name for o in station.task.scene_objects(station)]
@@ -131,11 +141,7 @@ def test_a_press_left_undone_is_asked_again_not_skipped():
     # unpressed button (and, with nothing left to say, the actor got the bare goal for the rest).
     station, env, oracle = _started("oracle", "instructor-press", task="push_buttons")
     names = [o.name for o in oracle._objects()]
-    obs = env.observe()
-    oracle.before_step(obs, env.goal)
-    above = oracle._asked
-    station.arm.execute(above)
-    oracle.executed(obs, above)
+    above = _told_and_done(station, env, oracle)
     obs = env.observe()
     oracle.before_step(obs, env.goal)
     press = oracle._asked
@@ -187,10 +193,7 @@ def test_an_item_knocked_away_is_planned_for_where_it_lies():
     station, env, oracle = _started("oracle", "instructor-knocked")
     fruit = station.variation.target[0]
     names = [o.name for o in station.task.scene_objects(station)]
-    obs = env.observe()
-    oracle.before_step(obs, env.goal)
-    station.arm.execute(oracle.asked)  # above the fruit
-    oracle.executed(obs, oracle.asked)
+    _told_and_done(station, env, oracle)  # above the fruit
     X = station.body_pose(fruit)
     X[1, 3] += 0.07  # knocked 7 cm to the side
     station.set_body_pose(fruit, X)
@@ -222,10 +225,7 @@ def test_an_item_dropped_during_the_carry_is_picked_up_again():
     station, env, oracle = _started("oracle", "instructor-dropped")
     fruit = station.variation.target[0]
     for _ in range(3):  # above the fruit, grasp, lift: the fruit in the hand
-        obs = env.observe()
-        oracle.before_step(obs, env.goal)
-        station.arm.execute(oracle.asked)
-        oracle.executed(obs, oracle.asked)
+        _told_and_done(station, env, oracle)
     obs = env.observe()
     oracle.before_step(obs, env.goal)  # over the tray, the fruit still held
     carry = oracle.asked
@@ -247,11 +247,7 @@ def test_a_grasp_that_shut_on_nothing_is_asked_again_from_above_the_item():
     # little "to carry the banana to the green tray", and the actor, holding nothing, carried on.
     station, env, oracle = _started("oracle", "instructor-shut")
     fruit = station.variation.target[0]
-    obs = env.observe()
-    oracle.before_step(obs, env.goal)
-    above = oracle.asked
-    station.arm.execute(above)
-    oracle.executed(obs, above)
+    _told_and_done(station, env, oracle)  # above the banana
     obs = env.observe()
     oracle.before_step(obs, env.goal)
     grasp = oracle.asked
