@@ -29,32 +29,11 @@ if [[ "${1:-}" == --colour ]]; then variant=_colour; shift; fi
 work="$(cd "${1:-.}" && pwd)"
 cd "$work"
 mkdir -p data runs out logs/sim_to_real .sim_to_real
+source "$main/tools/stages.sh"
+markers=.sim_to_real
 export PYTHONUNBUFFERED=1
 log=logs/sim_to_real
 py="python -m racer_real"
-
-# stage NAME COMMAND...: run COMMAND unless NAME finished before; its output goes to logs/NAME.log.
-# COMMAND runs in its own `bash -e` (a function called inside `||` would ignore -e and go on).
-stage() {
-  local name=$1; shift
-  if [[ -e .sim_to_real/$name ]]; then echo "$(date +%T) $name: done before"; return 0; fi
-  echo "$(date +%T) $name ..."
-  local t0=$SECONDS
-  bash -euo pipefail -c '"$@"' _ "$@" >>"$log/$name.log" 2>&1 \
-    || { echo "$(date +%T) $name FAILED: see $log/$name.log" >&2; return 1; }
-  echo "$(( (SECONDS - t0) / 60 )) min" >".sim_to_real/$name"
-  echo "$(date +%T) $name: $(( (SECONDS - t0) / 60 )) min"
-}
-
-# Two stage lists side by side, one per core; waits for both, fails if either failed.
-side_by_side() {
-  local a b rc=0
-  bash -euo pipefail -c "$1" & a=$!
-  bash -euo pipefail -c "$2" & b=$!
-  wait $a || rc=1
-  wait $b || rc=1
-  return $rc
-}
 
 # Serve a two-stage actor as measured: TTA 16 on stage one, the least turn, stage two's pose with TTA 8.
 serve_as_measured() {
@@ -134,7 +113,7 @@ dg800() {
   $py.dataset merge data/dagger540 --into data/dg800
 }
 
-export main work log py
+export main work log markers py
 export -f stage side_by_side serve_as_measured demos800 variations_of_seed cv1320 real15 stage_two finetune_on_copy \
   dagger540 dg800
 echo "sim_to_real${variant}: $work (main: $main), $(nproc) cores"

@@ -96,11 +96,15 @@ class TrainSettings:
             raise ConfigError(f"image_mismatch_fraction must lie in [0, 1), got {self.image_mismatch_fraction}")
 
 
+VISION_TARGETS = ("directions", "gripper", "ruin")
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class VisionPretrainSettings:
     """A first stage for a tower trained from scratch: it learns to read, from the mean of its patch
-    features, the next instruction's directions and gripper action, on the training samples' images.
-    Trained jointly from random weights, the tiny supervisor learned to ignore its image."""
+    features, the next instruction's directions and gripper action (and, with "ruin" among the targets,
+    whether the scene is beyond recovery), on the training samples' images. Trained jointly from random
+    weights, the tiny supervisor learned to ignore its image."""
 
     epochs: int = 0  # 0: no pre-training; else the most epochs, the best on held-out families is kept
     batch_size: int = 32
@@ -108,9 +112,17 @@ class VisionPretrainSettings:
     weight_decay: float = 0.01
     validation_fraction: float = 0.1  # episode families of the training samples kept out to pick the epoch
     freeze: bool = False  # keep the tower fixed while the language model trains (fine-tunes included)
+    # What the head reads: "directions" and "gripper" of the next instruction, "ruin" a catastrophic step
+    # (the one thing the text cannot tell). The epoch kept reads held-out directions best, or without
+    # them tells ruined scenes from the rest best (balanced accuracy).
+    targets: tuple[str, ...] = ("directions", "gripper")
     seed: int = 0
 
     def __post_init__(self):
+        unknown = set(self.targets) - set(VISION_TARGETS)
+        if not self.targets or unknown or len(set(self.targets)) != len(self.targets):
+            raise ConfigError(f"vision_pretrain.targets must be distinct names from {VISION_TARGETS}, "
+                              f"got {list(self.targets)}")
         if self.epochs < 0 or self.batch_size <= 0 or self.lr <= 0 or self.weight_decay < 0:
             raise ConfigError("vision_pretrain: epochs must be >= 0, batch_size and lr > 0, weight_decay >= 0")
         if not 0 <= self.validation_fraction < 1:

@@ -3,7 +3,8 @@
 Trained jointly from random weights, the tiny supervisor learned to answer from the text and ignore
 its image (shuffled images changed none of its replies, docs/training.md). Here the tower learns
 first, with a linear head on the mean of the patch features the language model will read, to
-predict the next instruction's directions (multi-label) and gripper action (open / close / none).
+predict the next instruction's directions (multi-label) and gripper action (open / close / none),
+and, as asked (`targets`), whether the scene is beyond recovery, the one thing the text cannot tell.
 The epoch kept is the one that reads held-out episode families best: on the training families
 alone the tower memorises scenes, which the validation families expose.
 """
@@ -65,10 +66,7 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
     """Train `supervisor`'s tower in place; it ends holding the weights of the best epoch."""
     if settings.epochs <= 0:
         raise ConfigError("vision_pretrain.epochs is 0: nothing to pretrain")
-    # Catastrophic steps name no instruction; they are also the only ones a recipe repeats.
-    images = [s for s in samples if not s.ask_for_help]
-    if not images:
-        raise ConfigError("no samples with an instruction to pretrain the vision tower on")
+    images = _images(samples, settings.targets)
     train, val = _split_families(images, settings.validation_fraction, settings.seed)
     config = supervisor.model.config
     layer = config.vision_feature_layer
@@ -76,7 +74,8 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         raise ConfigError(f"vision pre-training reads one feature layer; the model selects {layer!r}")
     drop_cls = config.vision_feature_select_strategy == "default"
     tower = vision_tower(supervisor.model)
-    head = torch.nn.Linear(config.vision_config.hidden_size, len(DIRECTION_NAMES) + len(GRIPPER_CLASSES))
+    parts = _head_parts(settings.targets)
+    head = torch.nn.Linear(config.vision_config.hidden_size, max(part.stop for part in parts.values()))
     generator = torch.Generator().manual_seed(settings.seed)
     torch.nn.init.normal_(head.weight, std=0.02, generator=generator)
     torch.nn.init.zeros_(head.bias)
@@ -92,6 +91,16 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
 
     train_labels = _labels(train)  # read once: the regexes would otherwise run every epoch
     val_labels = _labels(val) if val else None
+    # Ruined scenes are a few in a hundred: weighted up, so "never ruined" is not the easy answer.
+    ruined = float(train_labels.ruin.sum())
+    if "ruin" in parts and ruined == 0:
+        raise ConfigError("vision_pretrain.targets has 'ruin' but the training families hold no catastrophic "
+                          "step: merge an ask-for-help augmentation into the store (docs/augment_annotate.md)")
+    ruin_weight = torch.tensor((len(train) - ruined) / max(ruined, 1.0))
+
+    def loss_of(out: torch.Tensor, labels: _Labels) -> torch.Tensor:
+        return _loss(out, labels, parts, ruin_weight)
+
     history: list[dict] = []
     best_epoch, best_score, best_state = 0, -1.0, None
     was_training = tower.training
@@ -102,7 +111,7 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         total = 0.0
         for start in range(0, len(train), settings.batch_size):
             picked = order[start:start + settings.batch_size]
-            loss = _loss(logits([train[i] for i in picked]), *(t[picked] for t in train_labels))
+            loss = loss_of(logits([train[i] for i in picked]), train_labels.pick(picked))
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -111,9 +120,9 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         if val:
             tower.eval()
             with torch.no_grad():
-                record.update(_evaluate(logits, val, val_labels, settings.batch_size))
+                record.update(_evaluate(logits, loss_of, val, val_labels, parts, settings.batch_size))
         history.append(record)
-        score = record.get("val_directions", float(epoch))  # without validation: the last epoch
+        score = _score(record, epoch)
         if score > best_score:
             best_epoch, best_score = epoch, score
             best_state = {k: v.detach().clone() for k, v in tower.state_dict().items()}
@@ -127,30 +136,98 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
                                 validation_images=len(val), validation_families=len({_family(s) for s in val}))
 
 
-def _labels(samples: Sequence[SupervisorSample]) -> tuple[torch.Tensor, torch.Tensor]:
+def _images(samples: Sequence[SupervisorSample], targets: Sequence[str]) -> list[SupervisorSample]:
+    """The samples the head learns from: catastrophic steps name no instruction, so they come in only to be
+    told apart ("ruin"), once each (a recipe repeats them)."""
+    named = [s for s in samples if not s.ask_for_help]
+    if not named:
+        raise ConfigError("no samples with an instruction to pretrain the vision tower on")
+    if "ruin" not in targets:
+        return named
+    ruined = {(s.episode_id, s.step_index): s for s in samples if s.ask_for_help}
+    return named + list(ruined.values())
+
+
+def _head_parts(targets: Sequence[str]) -> dict[str, slice]:
+    widths = {"directions": len(DIRECTION_NAMES), "gripper": len(GRIPPER_CLASSES), "ruin": 1}
+    parts, start = {}, 0
+    for name in targets:
+        parts[name] = slice(start, start + widths[name])
+        start += widths[name]
+    return parts
+
+
+@dataclasses.dataclass(frozen=True)
+class _Labels:
+    directions: torch.Tensor  # (N, directions) multi-hot; zeros on a ruined step
+    gripper: torch.Tensor  # (N,) class index into GRIPPER_CLASSES
+    ruin: torch.Tensor  # (N,) 1.0 on a catastrophic step
+
+    def pick(self, index) -> _Labels:
+        return _Labels(self.directions[index], self.gripper[index], self.ruin[index])
+
+
+def _labels(samples: Sequence[SupervisorSample]) -> _Labels:
     """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads them."""
     read = [read_instruction(s.next_instruction) for s in samples]
     directions = torch.tensor([[d in r.directions for d in DIRECTION_NAMES] for r in read], dtype=torch.float32)
-    return directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read])
+    return _Labels(directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read]),
+                   torch.tensor([float(s.ask_for_help) for s in samples]))
 
 
-def _loss(logits: torch.Tensor, directions: torch.Tensor, gripper: torch.Tensor) -> torch.Tensor:
-    n = len(DIRECTION_NAMES)
-    return (torch.nn.functional.binary_cross_entropy_with_logits(logits[:, :n], directions)
-            + torch.nn.functional.cross_entropy(logits[:, n:], gripper))
+def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice], ruin_weight: torch.Tensor) -> torch.Tensor:
+    named = labels.ruin == 0
+    loss = logits.new_zeros(())
+    if "directions" in parts and named.any():
+        loss = loss + torch.nn.functional.binary_cross_entropy_with_logits(
+            logits[named][:, parts["directions"]], labels.directions[named])
+    if "gripper" in parts and named.any():
+        loss = loss + torch.nn.functional.cross_entropy(logits[named][:, parts["gripper"]], labels.gripper[named])
+    if "ruin" in parts:
+        loss = loss + torch.nn.functional.binary_cross_entropy_with_logits(
+            logits[:, parts["ruin"]].squeeze(1), labels.ruin, pos_weight=ruin_weight)
+    return loss
 
 
-def _evaluate(logits, val: list[SupervisorSample], labels: tuple[torch.Tensor, torch.Tensor], batch_size: int) -> dict:
-    """Held-out loss, exact direction-set accuracy and gripper accuracy."""
-    n, loss, directions_right, gripper_right = len(DIRECTION_NAMES), 0.0, 0, 0
+def _evaluate(logits, loss_of, val: list[SupervisorSample], labels: _Labels, parts: dict[str, slice],
+              batch_size: int) -> dict:
+    """Held-out loss, exact direction-set and gripper accuracy on the named steps, ruin recall and false alarms."""
+    loss, directions_right, gripper_right, ruin_caught, ruin_false = 0.0, 0, 0, 0, 0
     for start in range(0, len(val), batch_size):
         out = logits(val[start:start + batch_size])
-        want_directions, want_gripper = (t[start:start + batch_size] for t in labels)
-        loss += float(_loss(out, want_directions, want_gripper)) * len(out)
-        directions_right += int(((out[:, :n] > 0).float() == want_directions).all(dim=1).sum())
-        gripper_right += int((out[:, n:].argmax(dim=1) == want_gripper).sum())
-    return {"val_loss": loss / len(val), "val_directions": directions_right / len(val),
-            "val_gripper": gripper_right / len(val)}
+        want = labels.pick(slice(start, start + batch_size))
+        loss += float(loss_of(out, want)) * len(out)
+        named = want.ruin == 0
+        if "directions" in parts:
+            said = (out[named][:, parts["directions"]] > 0).float()
+            directions_right += int((said == want.directions[named]).all(dim=1).sum())
+        if "gripper" in parts:
+            gripper_right += int((out[named][:, parts["gripper"]].argmax(dim=1) == want.gripper[named]).sum())
+        if "ruin" in parts:
+            called = out[:, parts["ruin"]].squeeze(1) > 0
+            ruin_caught += int((called & ~named).sum())
+            ruin_false += int((called & named).sum())
+    n_named, n_ruined = int((labels.ruin == 0).sum()), int(labels.ruin.sum())
+    record = {"val_loss": loss / len(val)}
+    if "directions" in parts:
+        record["val_directions"] = directions_right / max(n_named, 1)
+    if "gripper" in parts:
+        record["val_gripper"] = gripper_right / max(n_named, 1)
+    if "ruin" in parts:
+        record["val_ruin_false"] = ruin_false / max(n_named, 1)
+        if n_ruined:
+            record["val_ruin_recall"] = ruin_caught / n_ruined
+    return record
+
+
+def _score(record: dict, epoch: int) -> float:
+    """How well an epoch reads held-out families: directions when it reads them, else ruined scenes told
+    apart (balanced accuracy); without validation the last epoch wins."""
+    if "val_directions" in record:
+        return record["val_directions"]
+    if "val_ruin_false" in record:
+        return (record.get("val_ruin_recall", 0.0) + 1.0 - record["val_ruin_false"]) / 2
+    return float(epoch)
 
 
 def _split_families(samples: list[SupervisorSample], fraction: float,

@@ -56,6 +56,41 @@ def test_pretraining_learns_and_keeps_the_best_epoch(samples):
     assert all(p.requires_grad for p in vision_tower(built.model).parameters())  # freezing is the trainer's
 
 
+def _wrecked(sample):
+    """The cartoon of a catastrophic step does not differ from the others: here the object lies dark."""
+    image = sample.image.copy()
+    image[: image.shape[0] // 2] = 40
+    return dataclasses.replace(sample, image=image)
+
+
+def test_ruined_scenes_are_learned_once_each(samples):
+    """The "ruin" target takes the catastrophic steps in (once each, though recipes repeat them) and learns
+    to tell them apart; without one among the training families it says what to add."""
+    shown = [_wrecked(s) if s.ask_for_help else s for s in samples]
+    ruined = [s for s in shown if s.ask_for_help]
+    assert ruined and len(ruined) < len(shown)
+    torch.manual_seed(0)
+    built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
+    settings = VisionPretrainSettings(epochs=8, batch_size=4, lr=3e-3, validation_fraction=0.0, targets=("ruin",))
+    result = pretrain_vision_tower(built, shown + ruined * 3, settings, progress=False)
+    assert result.train_images == len(shown)
+    assert result.history[-1]["train_loss"] < 0.2 * result.history[0]["train_loss"]
+    assert result.best_epoch == 8  # no validation families: the last epoch
+    with pytest.raises(ConfigError, match="ask-for-help"):
+        pretrain_vision_tower(built, [s for s in shown if not s.ask_for_help], settings, progress=False)
+    with pytest.raises(ConfigError, match="targets"):
+        VisionPretrainSettings(epochs=3, targets=("ruin", "colour"))
+
+
+def test_ruin_scores_pick_the_epoch(samples):
+    torch.manual_seed(0)
+    built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
+    settings = VisionPretrainSettings(epochs=4, batch_size=4, lr=3e-3, validation_fraction=0.34,
+                                      targets=("directions", "ruin"))
+    history = pretrain_vision_tower(built, samples, settings, progress=False).history
+    assert all({"val_directions", "val_ruin_false"} <= set(h) and "val_gripper" not in h for h in history)
+
+
 def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
     config = SupervisorConfig(tiny=SMALL, train=TrainSettings(batch_size=4, max_steps=6, lr=3e-3, warmup_steps=2,
                                                               checkpoint_every=3, max_new_tokens=12),

@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# The ask-for-help supervisor experiment of docs/training.md ("Twice the regular recoveries"), from
+# nothing to its held-out table: 120 expert demos, their ask-for-help pushes and two regular
+# augmentations merged into data/aug240help (the training store and its held-out split), 20 demos of
+# other scenes with both kinds of mistake in data/calib_mix (where the help bias is chosen), then one
+# supervisor recipe trained on data/aug240help and scored on both.
+#
+#   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [WORK_DIR]
+#
+# --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
+# --data-only: build the stores and stop. About 50 min for the stores and 65-75 min per recipe on a
+# 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
+# marker in WORK/.supervisor_help/. Logs: WORK/logs/supervisor_help/. The scores land in
+# WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2 and 4.
+set -euo pipefail
+main="$(cd "$(dirname "$0")/.." && pwd)"
+recipe=supervisor_help_double data_only=""
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --data-only) data_only=1; shift ;;
+    --recipe) recipe=$2; shift 2 ;;
+    -*) echo "unknown option $1 (see the header of $0)" >&2; exit 2 ;;
+    *) break ;;
+  esac
+done
+[[ -e "$main/training/$recipe.yaml" ]] || { echo "no recipe $main/training/$recipe.yaml" >&2; exit 2; }
+work="$(cd "${1:-.}" && pwd)"
+cd "$work"
+mkdir -p data runs out/supervisor_help logs/supervisor_help .supervisor_help
+source "$main/tools/stages.sh"
+log=logs/supervisor_help markers=.supervisor_help py="python -m racer_real"
+export PYTHONUNBUFFERED=1 main work log markers py
+export -f stage side_by_side
+help_config="$main/augmentation/ask_for_help.yaml"
+
+# STORE = BASE with each of the other stores merged in (a copy, so BASE stays as it was).
+merged() {
+  local out=$1 base=$2; shift 2
+  rm -rf "data/$out" && cp -a "data/$base" "data/$out"
+  for other in "$@"; do $py.dataset merge "data/$other" --into "data/$out"; done
+}
+export -f merged
+
+echo "supervisor_help: $work (main: $main), recipe $recipe, $(nproc) cores"
+stage demos120 $py.record_demo --sim --task all --demos 30 --perturbations 0 --out data/demos120
+stage help120 $py.augment data/demos120 --out data/help120 --config "$help_config" --candidates 5 --keep 1 \
+  --no-progress
+stage aug120 $py.augment data/demos120 --out data/aug120 --candidates 3 --keep 1 --no-progress
+stage aug120s1 $py.augment data/demos120 --out data/aug120s1 --candidates 3 --keep 1 --seed 1 --no-progress
+for store in help120 aug120 aug120s1; do stage annotate_$store $py.annotate data/$store; done
+stage aug240help merged aug240help aug120 help120 aug120s1
+# Other scenes (seed 1), never trained on: the help bias is chosen here.
+stage calib_demos $py.record_demo --sim --task all --demos 5 --perturbations 0 --seed 1 --out data/calib_demos
+stage calib_help $py.augment data/calib_demos --out data/calib_help --config "$help_config" --candidates 5 \
+  --keep 1 --no-progress
+stage calib_reg $py.augment data/calib_demos --out data/calib_reg --candidates 3 --keep 1 --seed 1 --no-progress
+for store in calib_help calib_reg; do stage annotate_$store $py.annotate data/$store; done
+stage calib_mix merged calib_mix calib_help calib_reg
+[[ -z $data_only ]] || exit 0
+
+stage train_$recipe $py.train data/aug240help --out runs/$recipe --recipe "$main/training/$recipe.yaml" \
+  --part supervisor --no-progress
+for bias in 0 2 4; do
+  stage calib_${recipe}_b$bias $py.training.heldout runs/$recipe data/calib_mix --split all --help-bias $bias \
+    --no-progress --json out/supervisor_help/${recipe}_calib_b$bias.json
+  stage heldout_${recipe}_b$bias $py.training.heldout runs/$recipe data/aug240help --help-bias $bias \
+    --no-progress --json out/supervisor_help/${recipe}_heldout_b$bias.json
+done
+# The rule fixed before scoring (docs/training.md): the smallest bias whose calibration recall reaches
+# 95%, else the largest whose calibration false-help rate stays at or under 3%.
+python - "$recipe" <<'PY'
+import json, sys
+recipe = sys.argv[1]
+def scores(split, bias):
+    with open(f"out/supervisor_help/{recipe}_{split}_b{bias}.json") as f:
+        return json.load(f)["metrics"]["all"]
+calib = {bias: scores("calib", bias) for bias in (0, 2, 4)}
+reaching = [b for b, m in calib.items() if m["ask_for_help_recall"] >= 0.95]
+quiet = [b for b, m in calib.items() if m["false_help_rate"] <= 0.03]
+chosen = min(reaching) if reaching else max(quiet, default=0)
+print(f"| {recipe} | split | help bias | agreement | assessment | help recall | false help |")
+print("|---|---|---|---|---|---|---|")
+for split in ("calib", "heldout"):
+    for bias in (0, 2, 4):
+        m = scores(split, bias)
+        mark = " (chosen)" if bias == chosen else ""
+        print(f"| | {split} | {bias}{mark} | {m['instruction_agreement']:.1%} | {m['assessment_accuracy']:.1%} | "
+              f"{m['ask_for_help_recall']:.1%} of {m['catastrophic_samples']} | {m['false_help_rate']:.1%} |")
+PY
