@@ -11,7 +11,8 @@
 # --data-only: build the stores and stop. About 50 min for the stores and 65-75 min per recipe on a
 # 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
 # marker in WORK/.supervisor_help/. Logs: WORK/logs/supervisor_help/. The scores land in
-# WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2 and 4.
+# WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2 and 4, and
+# NAME_shuffled_b0.json, held out with every sample shown another's image.
 set -euo pipefail
 main="$(cd "$(dirname "$0")/.." && pwd)"
 recipe=supervisor_help_double data_only=""
@@ -66,6 +67,9 @@ for bias in 0 2 4; do
   stage heldout_${recipe}_b$bias $py.training.heldout runs/$recipe data/aug240help --help-bias $bias \
     --no-progress --json out/supervisor_help/${recipe}_heldout_b$bias.json
 done
+# Does it read the image? The same held-out split with every sample given another's image.
+stage shuffled_${recipe} $py.training.heldout runs/$recipe data/aug240help --images shuffled --no-progress \
+  --json out/supervisor_help/${recipe}_shuffled_b0.json
 # The rule fixed before scoring (docs/training.md): the smallest bias whose calibration recall reaches
 # 95%, else the largest whose calibration false-help rate stays at or under 3%.
 python - "$recipe" <<'PY'
@@ -80,10 +84,9 @@ quiet = [b for b, m in calib.items() if m["false_help_rate"] <= 0.03]
 chosen = min(reaching) if reaching else max(quiet, default=0)
 print(f"| {recipe} | split | help bias | agreement | assessment | help recall | false help |")
 print("|---|---|---|---|---|---|---|")
-for split in ("calib", "heldout"):
-    for bias in (0, 2, 4):
-        m = scores(split, bias)
-        mark = " (chosen)" if bias == chosen else ""
-        print(f"| | {split} | {bias}{mark} | {m['instruction_agreement']:.1%} | {m['assessment_accuracy']:.1%} | "
-              f"{m['ask_for_help_recall']:.1%} of {m['catastrophic_samples']} | {m['false_help_rate']:.1%} |")
+for split, bias in [(s, b) for s in ("calib", "heldout") for b in (0, 2, 4)] + [("shuffled", 0)]:
+    m = scores(split, bias)
+    mark = " (chosen)" if bias == chosen and split != "shuffled" else ""
+    print(f"| | {split} | {bias}{mark} | {m['instruction_agreement']:.1%} | {m['assessment_accuracy']:.1%} | "
+          f"{m['ask_for_help_recall']:.1%} of {m['catastrophic_samples']} | {m['false_help_rate']:.1%} |")
 PY

@@ -14,7 +14,8 @@ supervisor_overrides:
   tiny:
     image_size: 112      # 49 image tokens: ~0.5 s per step of 8 on two threads
   vision_pretrain:
-    epochs: 16           # ~17 s each; the epoch that tells held-out families' wrecks apart best is kept
+    epochs: 8            # ~35 s each (half of every batch a wreck); the epoch that tells held-out
+                         # families' wrecks apart best is kept
     batch_size: 32
     lr: 1.0e-3
     validation_fraction: 0.1

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import torch
@@ -91,15 +91,9 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
 
     train_labels = _labels(train)  # read once: the regexes would otherwise run every epoch
     val_labels = _labels(val) if val else None
-    # Ruined scenes are a few in a hundred: weighted up, so "never ruined" is not the easy answer.
-    ruined = float(train_labels.ruin.sum())
-    if "ruin" in parts and ruined == 0:
+    if "ruin" in parts and not train_labels.ruin.any():
         raise ConfigError("vision_pretrain.targets has 'ruin' but the training families hold no catastrophic "
                           "step: merge an ask-for-help augmentation into the store (docs/augment_annotate.md)")
-    ruin_weight = torch.tensor((len(train) - ruined) / max(ruined, 1.0))
-
-    def loss_of(out: torch.Tensor, labels: _Labels) -> torch.Tensor:
-        return _loss(out, labels, parts, ruin_weight)
 
     history: list[dict] = []
     best_epoch, best_score, best_state = 0, -1.0, None
@@ -107,20 +101,19 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
     bar = progress_bar(total=settings.epochs, desc="vision tower", unit="epoch", disable=not progress)
     for epoch in range(1, settings.epochs + 1):
         tower.train()
-        order = np.random.default_rng([settings.seed, epoch]).permutation(len(train))
-        total = 0.0
-        for start in range(0, len(train), settings.batch_size):
-            picked = order[start:start + settings.batch_size]
-            loss = loss_of(logits([train[i] for i in picked]), train_labels.pick(picked))
+        total, seen = 0.0, 0
+        for picked in _batches(train_labels, settings.batch_size, "ruin" in parts, settings.seed, epoch):
+            loss = _loss(logits([train[i] for i in picked]), train_labels.pick(picked), parts)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
             total += float(loss.detach()) * len(picked)
-        record = {"epoch": epoch, "train_loss": total / len(train)}
+            seen += len(picked)
+        record = {"epoch": epoch, "train_loss": total / seen}
         if val:
             tower.eval()
             with torch.no_grad():
-                record.update(_evaluate(logits, loss_of, val, val_labels, parts, settings.batch_size))
+                record.update(_evaluate(logits, val, val_labels, parts, settings.batch_size))
         history.append(record)
         score = _score(record, epoch)
         if score > best_score:
@@ -175,7 +168,24 @@ def _labels(samples: Sequence[SupervisorSample]) -> _Labels:
                    torch.tensor([float(s.ask_for_help) for s in samples]))
 
 
-def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice], ruin_weight: torch.Tensor) -> torch.Tensor:
+def _batches(labels: _Labels, batch_size: int, balanced: bool, seed: int, epoch: int) -> Iterator[np.ndarray]:
+    """One epoch's batches of sample indices. Balanced (for "ruin"): every named step once, each batch
+    filled half with ruined scenes drawn again and again; they are a few in a hundred, and a loss weighted
+    up by that much kept the tower at chance (docs/training.md)."""
+    rng = np.random.default_rng([seed, epoch])
+    if not balanced:
+        order = rng.permutation(len(labels.ruin))
+        for start in range(0, len(order), batch_size):
+            yield order[start:start + batch_size]
+        return
+    ruined, named = np.flatnonzero(labels.ruin.numpy() > 0), rng.permutation(np.flatnonzero(labels.ruin.numpy() == 0))
+    half = max(batch_size // 2, 1)
+    for start in range(0, len(named), half):
+        part = named[start:start + half]
+        yield np.concatenate([part, rng.choice(ruined, size=len(part))])
+
+
+def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice]) -> torch.Tensor:
     named = labels.ruin == 0
     loss = logits.new_zeros(())
     if "directions" in parts and named.any():
@@ -185,18 +195,18 @@ def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice], ruin_w
         loss = loss + torch.nn.functional.cross_entropy(logits[named][:, parts["gripper"]], labels.gripper[named])
     if "ruin" in parts:
         loss = loss + torch.nn.functional.binary_cross_entropy_with_logits(
-            logits[:, parts["ruin"]].squeeze(1), labels.ruin, pos_weight=ruin_weight)
+            logits[:, parts["ruin"]].squeeze(1), labels.ruin)
     return loss
 
 
-def _evaluate(logits, loss_of, val: list[SupervisorSample], labels: _Labels, parts: dict[str, slice],
+def _evaluate(logits, val: list[SupervisorSample], labels: _Labels, parts: dict[str, slice],
               batch_size: int) -> dict:
     """Held-out loss, exact direction-set and gripper accuracy on the named steps, ruin recall and false alarms."""
     loss, directions_right, gripper_right, ruin_caught, ruin_false = 0.0, 0, 0, 0, 0
     for start in range(0, len(val), batch_size):
         out = logits(val[start:start + batch_size])
         want = labels.pick(slice(start, start + batch_size))
-        loss += float(loss_of(out, want)) * len(out)
+        loss += float(_loss(out, want, parts)) * len(out)
         named = want.ruin == 0
         if "directions" in parts:
             said = (out[named][:, parts["directions"]] > 0).float()
