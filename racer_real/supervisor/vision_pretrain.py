@@ -161,7 +161,8 @@ class _Labels:
 
 
 def _labels(samples: Sequence[SupervisorSample]) -> _Labels:
-    """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads them."""
+    """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads
+    them, and whether the step is catastrophic."""
     read = [read_instruction(s.next_instruction) for s in samples]
     directions = torch.tensor([[d in r.directions for d in DIRECTION_NAMES] for r in read], dtype=torch.float32)
     return _Labels(directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read]),
