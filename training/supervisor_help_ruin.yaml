@@ -7,6 +7,10 @@
 #   python -m racer_real.train data/aug240help --out runs/supervisor_help_ruin \
 #       --recipe training/supervisor_help_ruin.yaml --part supervisor
 #   python -m racer_real.training.heldout runs/supervisor_help_ruin data/aug240help [--images shuffled]
+# Measured (docs/training.md): 61 min on the 2-core VM; the stage kept epoch 1 (13 of 20 held-out families'
+# wrecks at 15% false alarms); held out (910) 82.6% agreement, 93.6% assessment, help on 10 of 16 at bias 0
+# and 2 of 16 with shuffled images (help is read from the image, directions from the text); 12 of 16 at
+# the calibration-chosen 4 (82.0%): below sup_help_double's 85.0% / 94.4% / 12 of 16.
 name: supervisor_help_ruin
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
