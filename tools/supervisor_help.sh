@@ -8,7 +8,7 @@
 #   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [WORK_DIR]
 #
 # --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
-# --data-only: build the stores and stop. About 50 min for the stores and 65-75 min per recipe on a
+# --data-only: build the stores and stop. About 45 min for the stores and 60-75 min per recipe on a
 # 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
 # marker in WORK/.supervisor_help/. Logs: WORK/logs/supervisor_help/. The scores land in
 # WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2 and 4, and
