@@ -13,7 +13,7 @@ from racer_real.supervisor.data import corpus, samples_from_episodes
 from racer_real.supervisor.model import build_tiny_llava, load_pretrained
 from racer_real.supervisor.tokenizer import train_tokenizer
 from racer_real.supervisor.train import VISION_FILE
-from racer_real.supervisor.vision_pretrain import _split_families, pretrain_vision_tower, vision_tower
+from racer_real.supervisor.vision_pretrain import _score, _split_families, pretrain_vision_tower, vision_tower
 
 SMALL = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
                         text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
@@ -83,12 +83,20 @@ def test_ruined_scenes_are_learned_once_each(samples):
 
 
 def test_ruin_scores_pick_the_epoch(samples):
+    """A held-out family's wreck is called, no other step is; beside the directions the epoch is theirs to
+    pick, alone the balanced accuracy of ruined against the rest picks it, without validation the last."""
+    shown = [_wrecked(s) if s.ask_for_help else s for s in samples]
     torch.manual_seed(0)
     built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
-    settings = VisionPretrainSettings(epochs=4, batch_size=4, lr=3e-3, validation_fraction=0.34,
-                                      targets=("directions", "ruin"))
-    history = pretrain_vision_tower(built, samples, settings, progress=False).history
-    assert all({"val_directions", "val_ruin_false"} <= set(h) and "val_gripper" not in h for h in history)
+    settings = VisionPretrainSettings(epochs=3, batch_size=4, lr=3e-3, validation_fraction=0.34, targets=("ruin",))
+    history = pretrain_vision_tower(built, shown, settings, progress=False).history
+    assert history[-1]["val_ruin_recall"] == 1.0 and history[-1]["val_ruin_false"] == 0.0
+    assert all("val_directions" not in h and "val_gripper" not in h for h in history)
+
+    assert _score({"val_directions": 0.4, "val_ruin_recall": 1.0, "val_ruin_false": 0.0}, epoch=1) == 0.4
+    assert _score({"val_ruin_recall": 0.6, "val_ruin_false": 0.2}, epoch=1) == pytest.approx(0.7)
+    assert _score({"val_ruin_false": 0.1}, epoch=1) == pytest.approx(0.45)  # no wreck held out: recall counts 0
+    assert _score({"train_loss": 0.3}, epoch=5) == 5.0
 
 
 def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
