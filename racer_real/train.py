@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from racer_real.cli import add_common_args, run_command
 from racer_real.training.cli import add_training_args, recipe_from_args, summarise
@@ -23,6 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m racer_real.train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_training_args(parser, "racer_tiny.yaml")
+    parser.add_argument("--wrecks", type=Path, metavar="STORE",
+                        help="another store (new scenes) whose catastrophic steps the supervisor's vision tower also "
+                             "learns to tell apart, in a recipe with a vision stage on ruin "
+                             "(training/supervisor_help_ruin.yaml); the language model never sees them")
     add_common_args(parser, station=False)
     return parser
 
@@ -31,7 +36,7 @@ def _run(args) -> dict:
     from racer_real.training.pipeline import pretrain
 
     return summarise(pretrain(recipe_from_args(args), args.store, args.out, stop_after=args.stop_after,
-                              progress=not args.no_progress, part=args.part), args.part)
+                              progress=not args.no_progress, part=args.part, wrecks=args.wrecks), args.part)
 
 
 def main(argv=None) -> int:

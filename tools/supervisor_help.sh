@@ -5,9 +5,12 @@
 # other scenes with both kinds of mistake in data/calib_mix (where the help bias is chosen), then one
 # supervisor recipe trained on data/aug240help and scored on both.
 #
-#   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [WORK_DIR]
+#   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [--wrecks] [WORK_DIR]
 #
 # --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
+# --wrecks: also build data/wrecks (120 demos of new scenes, two ask-for-help augmentations of them,
+# about 25 min) and train with `--wrecks data/wrecks` into WORK/runs/NAME_wrecks (a recipe with a vision
+# stage on ruin: its tower also learns those wrecks, the language model does not see them);
 # --data-only: build the stores and stop. About 45 min for the stores and 60-75 min per recipe on a
 # 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
 # marker in WORK/.supervisor_help/. Logs: WORK/logs/supervisor_help/. The scores land in
@@ -15,11 +18,12 @@
 # NAME_shuffled_b0.json, held out with every sample shown another's image.
 set -euo pipefail
 main="$(cd "$(dirname "$0")/.." && pwd)"
-recipe=supervisor_help_double data_only=""
+recipe=supervisor_help_double data_only="" wrecks=""
 while [[ $# -gt 0 ]]; do
   case $1 in
     --data-only) data_only=1; shift ;;
     --recipe) recipe=$2; shift 2 ;;
+    --wrecks) wrecks=1; shift ;;
     -*) echo "unknown option $1 (see the header of $0)" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -57,22 +61,31 @@ stage calib_help $py.augment data/calib_demos --out data/calib_help --config "$h
 stage calib_reg $py.augment data/calib_demos --out data/calib_reg --candidates 3 --keep 1 --seed 1 --no-progress
 for store in calib_help calib_reg; do stage annotate_$store $py.annotate data/$store; done
 stage calib_mix merged calib_mix calib_help calib_reg
+if [[ -n $wrecks ]]; then  # new scenes (seed 2): none of them is held out
+  stage wreck_demos $py.record_demo --sim --task all --demos 30 --perturbations 0 --seed 2 --out data/wreck_demos
+  side_by_side "stage wreck_help0 $py.augment data/wreck_demos --out data/wreck_help0 --config $help_config \
+    --candidates 5 --keep 1 --no-progress" "stage wreck_help1 $py.augment data/wreck_demos --out data/wreck_help1 \
+    --config $help_config --candidates 5 --keep 1 --seed 1 --no-progress"
+  for store in wreck_help0 wreck_help1; do stage annotate_$store $py.annotate data/$store; done
+  stage wrecks merged wrecks wreck_help0 wreck_help1
+fi
 [[ -z $data_only ]] || exit 0
 
-stage train_$recipe $py.train data/aug240help --out runs/$recipe --recipe "$main/training/$recipe.yaml" \
-  --part supervisor --no-progress
+run=$recipe${wrecks:+_wrecks}
+stage train_$run $py.train data/aug240help --out runs/$run --recipe "$main/training/$recipe.yaml" \
+  --part supervisor --no-progress ${wrecks:+--wrecks data/wrecks}
 for bias in 0 2 4; do
-  stage calib_${recipe}_b$bias $py.training.heldout runs/$recipe data/calib_mix --split all --help-bias $bias \
-    --no-progress --json out/supervisor_help/${recipe}_calib_b$bias.json
-  stage heldout_${recipe}_b$bias $py.training.heldout runs/$recipe data/aug240help --help-bias $bias \
-    --no-progress --json out/supervisor_help/${recipe}_heldout_b$bias.json
+  stage calib_${run}_b$bias $py.training.heldout runs/$run data/calib_mix --split all --help-bias $bias \
+    --no-progress --json out/supervisor_help/${run}_calib_b$bias.json
+  stage heldout_${run}_b$bias $py.training.heldout runs/$run data/aug240help --help-bias $bias \
+    --no-progress --json out/supervisor_help/${run}_heldout_b$bias.json
 done
 # Does it read the image? The same held-out split with every sample given another's image.
-stage shuffled_${recipe} $py.training.heldout runs/$recipe data/aug240help --images shuffled --no-progress \
-  --json out/supervisor_help/${recipe}_shuffled_b0.json
+stage shuffled_${run} $py.training.heldout runs/$run data/aug240help --images shuffled --no-progress \
+  --json out/supervisor_help/${run}_shuffled_b0.json
 # The rule fixed before scoring (docs/training.md): the smallest bias whose calibration recall reaches
 # 95%, else the largest whose calibration false-help rate stays at or under 3%.
-python - "$recipe" <<'PY'
+python - "$run" <<'PY'
 import json, sys
 recipe = sys.argv[1]
 def scores(split, bias):

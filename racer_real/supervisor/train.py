@@ -53,19 +53,21 @@ class TrainResult:
 
 
 def train_supervisor(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_dir: str | os.PathLike, *,
-                     resume: bool = True, progress: bool = True) -> TrainResult:
-    """Train on `samples` and save the result in `out_dir`."""
+                     resume: bool = True, progress: bool = True,
+                     vision_extra: Sequence[SupervisorSample] = ()) -> TrainResult:
+    """Train on `samples` and save the result in `out_dir`; `vision_extra` (e.g. another store's wrecks)
+    joins the vision tower's pre-training only."""
     threads = torch.get_num_threads()
     if config.train.torch_threads:
         torch.set_num_threads(config.train.torch_threads)
     try:
-        return _train(config, samples, out_dir, resume, progress)
+        return _train(config, samples, out_dir, resume, progress, vision_extra)
     finally:
         torch.set_num_threads(threads)
 
 
 def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_dir: str | os.PathLike,
-           resume: bool, progress: bool) -> TrainResult:
+           resume: bool, progress: bool, vision_extra: Sequence[SupervisorSample] = ()) -> TrainResult:
     samples = list(samples)
     if not samples:
         raise ConfigError("no training samples: annotate the episode store first (python -m racer_real.annotate)")
@@ -76,7 +78,8 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
 
     checkpoint = latest_checkpoint(out_dir) if resume else None
     supervisor = _model_for(config, samples, checkpoint)
-    vision = _vision_stage(config, samples, supervisor, out_dir, fresh=checkpoint is None, progress=progress)
+    vision = _vision_stage(config, [*samples, *vision_extra], supervisor, out_dir, fresh=checkpoint is None,
+                           progress=progress)
     model, processor = supervisor.model, supervisor.processor
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=settings.lr, weight_decay=settings.weight_decay)

@@ -183,6 +183,26 @@ def _released(step: ImitatedStep, sample):
     return sample
 
 
+def wreck_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
+    """The catastrophic steps of another store (`train --wrecks`), for the vision tower's ruin stage only.
+    Stores number their episodes alike, so ids and families get the store's name in front; a scene of
+    the validation split (same task and seed) would leak what is held out and is refused."""
+    held = {(e.task, e.info.seed) for e in split.validation}
+    episodes = [e for e in _recipe_episodes(store_path, recipe) if any(
+        s.transition_type is TransitionType.CATASTROPHIC for s in e.steps)]
+    leaked = sorted({e.episode_id for e in episodes if (e.task, e.info.seed) in held})
+    if leaked:
+        raise DatasetError(f"{store_path}: {len(leaked)} episodes (e.g. {leaked[0]}) show scenes of the held-out "
+                           "split; record the wreck store's demos with another --seed")
+    tag = f"{Path(store_path).name}:"
+    samples = [dataclasses.replace(s, episode_id=tag + s.episode_id, family=tag + s.family)
+               for s in supervisor_samples(episodes, recipe) if s.ask_for_help]
+    if not samples:
+        raise DatasetError(f"{store_path} holds no catastrophic step of tasks {list(recipe.tasks) or 'any'}: augment "
+                           "demos with --config augmentation/ask_for_help.yaml (docs/augment_annotate.md)")
+    return samples
+
+
 def repeat_help(samples: list, times: int) -> list:
     """`samples` with each ask-for-help one `times` times in all (as references)."""
     return samples + [s for s in samples if s.ask_for_help] * (times - 1)

@@ -38,7 +38,7 @@ from racer_real.training.checkpoint import RacerCheckpoint
 from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
                                      repeat_corrections, repeat_far_targets, repeat_help, repeat_store_steps,
                                      scene_object_names, stage_two_samples, stage_two_steps, supervisor_samples,
-                                     training_steps, vary_wordings)
+                                     training_steps, vary_wordings, wreck_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -117,13 +117,14 @@ PARTS = ("both", "actor", "supervisor")
 
 
 def pretrain(recipe: Recipe, store: str | Path, out_dir: str | Path, *, stop_after: int | None = None,
-             progress: bool = True, part: str = "both") -> TrainingReport:
+             progress: bool = True, part: str = "both", wrecks: str | Path | None = None) -> TrainingReport:
     """Train actor and supervisor from random weights on `store` (a sim store, usually augmented).
 
     `part` trains one of them only, so the two can train at once (two processes, two cores or
-    machines) into the same folder; the folder is servable once both are done."""
+    machines) into the same folder; the folder is servable once both are done. `wrecks`: a store
+    whose catastrophic steps join the supervisor's vision stage on `ruin` (and nothing else)."""
     return _run(recipe, store, out_dir, "pretrain", recipe.actor(), recipe.supervisor() if recipe.has_supervisor
-                else None, None, stop_after, progress, part)
+                else None, None, stop_after, progress, part, wrecks=wrecks)
 
 
 def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim: str | Path | None,
@@ -154,9 +155,13 @@ def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim
 
 
 def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, supervisor_config, sim,
-         stop_after: int | None, progress: bool, part: str = "both", replay=None) -> TrainingReport:
+         stop_after: int | None, progress: bool, part: str = "both", replay=None, wrecks=None) -> TrainingReport:
     if part not in PARTS:
         raise ConfigError(f"--part must be one of {PARTS}, got {part!r}")
+    if wrecks is not None and (supervisor_config is None or "ruin" not in supervisor_config.vision_pretrain.targets
+                               or not supervisor_config.vision_pretrain.epochs):
+        raise ConfigError(f"--wrecks feeds the supervisor's vision stage on 'ruin'; recipe {recipe.name} has none "
+                          "(vision_pretrain.epochs > 0, targets holding ruin: training/supervisor_help_ruin.yaml)")
     if part == "supervisor" and supervisor_config is None:
         raise ConfigError(f"recipe {recipe.name} trains no supervisor (supervisor_config: ''): nothing for --part supervisor")
     out = RacerCheckpoint(out_dir)
@@ -182,7 +187,7 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                 metrics["actor"], wall["actor"], wall["data"] = actor["metrics"], actor["wall_s"], data_s
         if supervisor_config is not None and _rank() == 0 and (
                 part == "supervisor" or (part == "both" and actor["step"] >= actor_config.total_steps)):
-            sup = _train_supervisor(recipe, supervisor_config, split, out, progress)
+            sup = _train_supervisor(recipe, supervisor_config, split, out, progress, wrecks)
             metrics["supervisor"], wall["supervisor"], wall["data"] = sup["metrics"], sup["wall_s"], data_s
             sup_counts = sup["counts"]
         # The other part may have run, or finished, in another process while this one trained (and an
@@ -199,6 +204,7 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
         card = {"mode": mode, "recipe": to_plain(recipe), "from_sim": str(sim.root) if sim else "",
                 "data": {"store": str(Path(store).resolve()), **split.summary(),
                          **({"replay_store": str(Path(replay).resolve())} if replay is not None else {}),
+                         **({"wreck_store": str(Path(wrecks).resolve())} if wrecks is not None else {}),
                          "actor_train_samples": data.train_count, "actor_validation_samples": len(data.val_steps),
                          **sup_counts},
                 "actor_config": to_plain(actor_config),
@@ -339,7 +345,8 @@ def _policy_so_far(config: ActorConfig, actor_dir: Path, key: str, model, encode
                        stage_two=models.get("stage_two"), stage_two_closed=models.get("stage_two_closed"))
 
 
-def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint, progress: bool) -> dict:
+def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint, progress: bool,
+                      wrecks: str | Path | None = None) -> dict:
     from racer_real.supervisor import Supervisor, train_supervisor
 
     t0 = time.perf_counter()
@@ -348,7 +355,8 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
         raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
                            f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
     train = repeat_help(train, recipe.supervisor_help_repeats)
-    result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress)
+    extra = wreck_samples(wrecks, split, recipe) if wrecks is not None else []
+    result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress, vision_extra=extra)
     val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
     names = scene_object_names(split.validation)
     metrics = {"final_train_loss": sum(result.losses[-20:]) / len(result.losses[-20:]) if result.losses
@@ -358,4 +366,5 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
         metrics.update(validate_supervisor(Supervisor.from_pretrained(out.supervisor_dir), val, names))
     atomic_write_text(out.supervisor_dir / VALIDATION_FILE, json.dumps(metrics, indent=1, default=str))
     return {"metrics": metrics, "wall_s": time.perf_counter() - t0,
-            "counts": {"supervisor_train_samples": len(train), "supervisor_validation_samples": len(val)}}
+            "counts": {"supervisor_train_samples": len(train), "supervisor_validation_samples": len(val),
+                       **({"supervisor_wreck_samples": len(extra)} if wrecks is not None else {})}}

@@ -1,0 +1,57 @@
+"""`train --wrecks STORE`: another store's catastrophic steps join the vision tower's ruin stage only,
+and a store showing held-out scenes is refused."""
+
+import dataclasses
+import json
+
+import pytest
+
+from racer_real import train as train_cmd
+from racer_real.dataset.schema import TransitionType
+from racer_real.dataset.store import EpisodeStore
+from racer_real.supervisor.train import VISION_FILE
+
+from training_support import CI_SUPERVISOR, episode, write_recipe
+
+RUIN_STAGE = {**CI_SUPERVISOR, "vision_pretrain": {"epochs": 1, "batch_size": 4, "targets": ["ruin"],
+                                                   "validation_fraction": 0.0}}
+TASKS = ("touch_cube", "grasp_cube")
+
+
+def _wreck_store(root, seeds):
+    """Episodes whose last scene is beyond recovery, one wreck each."""
+    store = EpisodeStore(root, create=True)
+    for seed in seeds:
+        e = episode(seed, TASKS[seed % 2])
+        last = dataclasses.replace(e.steps[-1], transition_type=TransitionType.CATASTROPHIC)
+        store.write(dataclasses.replace(e, steps=(*e.steps[:-1], last)))
+    return root
+
+
+def _train(store, out, recipe, wrecks, capsys):
+    code = train_cmd.main([str(store), "--out", str(out), "--recipe", str(recipe), "--part", "supervisor",
+                           "--wrecks", str(wrecks), "--no-progress", "--json", str(out.parent / f"{out.name}.json")])
+    return code, capsys.readouterr().err
+
+
+def test_wrecks_reach_the_vision_stage_and_not_the_language_model(store, tmp_path, capsys):
+    wrecks = _wreck_store(tmp_path / "wrecks", range(100, 104))
+    recipe = write_recipe(tmp_path / "recipes", "ruin", supervisor_overrides=RUIN_STAGE)
+    code, err = _train(store, tmp_path / "run", recipe, wrecks, capsys)
+    assert code == 0, err
+    card = json.loads((tmp_path / "run.json").read_text())
+    assert card["data"]["wreck_store"] == str(wrecks.resolve()) and card["data"]["supervisor_wreck_samples"] == 4
+    # The training store holds no wreck: the stage's only ruined scenes are the four brought in.
+    named = card["data"]["supervisor_train_samples"]
+    vision = json.loads((tmp_path / "run" / "supervisor" / VISION_FILE).read_text())
+    assert vision["vision_train_images"] == named + 4
+
+
+def test_wrecks_of_held_out_scenes_or_without_a_ruin_stage_are_refused(store, tmp_path, capsys):
+    recipe = write_recipe(tmp_path / "recipes", "ruin", supervisor_overrides=RUIN_STAGE)
+    leaking = _wreck_store(tmp_path / "leaking", range(6))  # the training store's own scenes, held-out ones too
+    code, err = _train(store, tmp_path / "leak", recipe, leaking, capsys)
+    assert code != 0 and "held-out" in err and "--seed" in err
+    plain = write_recipe(tmp_path / "recipes", "plain")
+    code, err = _train(store, tmp_path / "plain", plain, _wreck_store(tmp_path / "wrecks", [100]), capsys)
+    assert code != 0 and "ruin" in err and not (tmp_path / "plain").exists()
