@@ -186,8 +186,9 @@ def _released(step: ImitatedStep, sample):
 def wreck_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
     """The catastrophic steps of another store (`train --wrecks`), for the vision tower's ruin stage only.
     Stores number their episodes alike, so ids and families get the store's name in front; a scene of
-    the validation split (same task and seed) would leak what is held out and is refused."""
-    held = {(e.task, e.info.seed) for e in split.validation}
+    the validation split (same task and seed; recordings without a seed cannot be told apart) would
+    leak what is held out and is refused."""
+    held = {(e.task, e.info.seed) for e in split.validation if e.info.seed is not None}
     episodes = [e for e in _recipe_episodes(store_path, recipe) if any(
         s.transition_type is TransitionType.CATASTROPHIC for s in e.steps)]
     leaked = sorted({e.episode_id for e in episodes if (e.task, e.info.seed) in held})

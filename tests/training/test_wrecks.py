@@ -9,7 +9,10 @@ import pytest
 from racer_real import train as train_cmd
 from racer_real.dataset.schema import TransitionType
 from racer_real.dataset.store import EpisodeStore
+from racer_real.errors import DatasetError
 from racer_real.supervisor.train import VISION_FILE
+from racer_real.training.data import Split, wreck_samples
+from racer_real.training.recipe import load_recipe
 
 from training_support import CI_SUPERVISOR, episode, write_recipe
 
@@ -18,13 +21,18 @@ RUIN_STAGE = {**CI_SUPERVISOR, "vision_pretrain": {"epochs": 1, "batch_size": 4,
 TASKS = ("touch_cube", "grasp_cube")
 
 
-def _wreck_store(root, seeds):
-    """Episodes whose last scene is beyond recovery, one wreck each."""
+def _wrecked(seed, recorded_seed=True):
+    """An episode whose last scene is beyond recovery; a real recording has no scene seed."""
+    e = episode(seed, TASKS[seed % 2])
+    last = dataclasses.replace(e.steps[-1], transition_type=TransitionType.CATASTROPHIC)
+    info = e.info if recorded_seed else dataclasses.replace(e.info, seed=None)
+    return dataclasses.replace(e, info=info, steps=(*e.steps[:-1], last))
+
+
+def _wreck_store(root, seeds, recorded_seed=True):
     store = EpisodeStore(root, create=True)
     for seed in seeds:
-        e = episode(seed, TASKS[seed % 2])
-        last = dataclasses.replace(e.steps[-1], transition_type=TransitionType.CATASTROPHIC)
-        store.write(dataclasses.replace(e, steps=(*e.steps[:-1], last)))
+        store.write(_wrecked(seed, recorded_seed))
     return root
 
 
@@ -55,3 +63,13 @@ def test_wrecks_of_held_out_scenes_or_without_a_ruin_stage_are_refused(store, tm
     plain = write_recipe(tmp_path / "recipes", "plain")
     code, err = _train(store, tmp_path / "plain", plain, _wreck_store(tmp_path / "wrecks", [100]), capsys)
     assert code != 0 and "ruin" in err and not (tmp_path / "plain").exists()
+
+
+def test_recordings_without_a_scene_seed_are_not_taken_for_held_out_scenes(tmp_path):
+    recipe = load_recipe(write_recipe(tmp_path / "recipes", "ruin", supervisor_overrides=RUIN_STAGE))
+    held_out = Split(train=(), validation=(_wrecked(0, recorded_seed=False),))
+    wrecks = _wreck_store(tmp_path / "real_wrecks", [1, 2], recorded_seed=False)
+    found = wreck_samples(wrecks, held_out, recipe)
+    assert len(found) == 2 and all(s.episode_id.startswith("real_wrecks:") for s in found)
+    with pytest.raises(DatasetError, match="held-out"):
+        wreck_samples(_wreck_store(tmp_path / "sim_wrecks", [0]), Split(train=(), validation=(_wrecked(0),)), recipe)
