@@ -61,15 +61,16 @@ def instruction_of(step: Step, variant: str) -> str:
     return getattr(step.instructions, variant)
 
 
-def samples_from_episode(episode: Episode, variant: str = "rich",
-                         image_size: tuple[int, int] | None = None) -> list[SupervisorSample]:
-    """All samples of one episode; `image_size` (width, height) shrinks images to bound memory."""
+def samples_from_episode(episode: Episode, variant: str = "rich", image_size: tuple[int, int] | None = None,
+                         catastrophic_only: bool = False) -> list[SupervisorSample]:
+    """All samples of one episode (with `catastrophic_only`, the ask-for-help ones: no other image is
+    decoded); `image_size` (width, height) shrinks images to bound memory."""
     samples = []
     steps = episode.steps
     for i, step in enumerate(steps):
         ask_for_help = step.transition_type is TransitionType.CATASTROPHIC
         next_instruction = instruction_of(step, variant)
-        if not next_instruction and not ask_for_help:
+        if (not next_instruction and not ask_for_help) or (catastrophic_only and not ask_for_help):
             continue
         if i == 0:
             prev_instruction, description = None, ""
@@ -100,11 +101,11 @@ def samples_from_episode(episode: Episode, variant: str = "rich",
     return samples
 
 
-def samples_from_episodes(episodes: Iterable[Episode], variant: str = "rich",
-                          image_size: tuple[int, int] | None = None) -> Iterator[SupervisorSample]:
+def samples_from_episodes(episodes: Iterable[Episode], variant: str = "rich", image_size: tuple[int, int] | None = None,
+                          catastrophic_only: bool = False) -> Iterator[SupervisorSample]:
     """Samples of many episodes (an `EpisodeStore` iterates its episodes one at a time)."""
     for episode in episodes:
-        yield from samples_from_episode(episode, variant, image_size)
+        yield from samples_from_episode(episode, variant, image_size, catastrophic_only)
 
 
 def corpus(samples: Iterable[SupervisorSample]) -> Iterator[str]:

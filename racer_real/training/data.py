@@ -189,15 +189,14 @@ def wreck_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
     the validation split (same task and seed; recordings without a seed cannot be told apart) would
     leak what is held out and is refused."""
     held = {(e.task, e.info.seed) for e in split.validation if e.info.seed is not None}
-    episodes = [e for e in _recipe_episodes(store_path, recipe) if any(
-        s.transition_type is TransitionType.CATASTROPHIC for s in e.steps)]
+    episodes = _recipe_episodes(store_path, recipe)
     leaked = sorted({e.episode_id for e in episodes if (e.task, e.info.seed) in held})
     if leaked:
         raise DatasetError(f"{store_path}: {len(leaked)} episodes (e.g. {leaked[0]}) show scenes of the held-out "
                            "split; record the wreck store's demos with another --seed")
     tag = f"{Path(store_path).name}:"
     samples = [dataclasses.replace(s, episode_id=tag + s.episode_id, family=tag + s.family)
-               for s in supervisor_samples(episodes, recipe) if s.ask_for_help]
+               for s in supervisor_samples(episodes, recipe, catastrophic_only=True)]
     if not samples:
         raise DatasetError(f"{store_path} holds no catastrophic step of tasks {list(recipe.tasks) or 'any'}: augment "
                            "demos with --config augmentation/ask_for_help.yaml (docs/augment_annotate.md)")
@@ -257,8 +256,8 @@ def scene_object_names(episodes) -> tuple[str, ...]:
     return tuple(sorted({o.name for e in episodes for o in e.info.scene_objects}))
 
 
-def supervisor_samples(episodes, recipe: Recipe):
+def supervisor_samples(episodes, recipe: Recipe, catastrophic_only: bool = False):
     from racer_real.supervisor.data import samples_from_episodes
 
     size = (recipe.supervisor_image_px,) * 2 if recipe.supervisor_image_px else None
-    return list(samples_from_episodes(episodes, recipe.instruction_field, size))
+    return list(samples_from_episodes(episodes, recipe.instruction_field, size, catastrophic_only))
