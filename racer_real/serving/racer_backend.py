@@ -30,6 +30,8 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
+
 from racer_real.actor.config import STAGE_TWO_ANSWERS
 from racer_real.config import load_dataclass, to_plain
 from racer_real.contracts import Waypoint
@@ -86,7 +88,9 @@ class RacerBackend(PolicyBackend):
         self.config = config
         self.model_ids = {"backend": BACKEND_KIND, "actor": "actor", "supervisor": "none" if supervisor is None
                           else "supervisor", **(model_ids or {})}
-        self._last: dict[str, Waypoint] = {}  # session -> its previous end-effector state
+        # session -> its previous end-effector state and (for a supervisor that reads it) front image
+        self._last: dict[str, tuple[Waypoint, np.ndarray | None]] = {}
+        self._keep_rgb = supervisor is not None and supervisor.model.stacks_previous_image
 
     @classmethod
     def from_checkpoint(cls, checkpoint_dir: str | Path, config: RacerBackendConfig = RacerBackendConfig()):
@@ -130,8 +134,8 @@ class RacerBackend(PolicyBackend):
         t0 = time.perf_counter()
         obs = request.observation
         first = not request.prev_instruction
-        previous = None if first else self._last.get(request.session)
-        self._remember(request.session, as_waypoint(obs))
+        previous, previous_rgb = (None, None) if first else self._last.get(request.session, (None, None))
+        self._remember(request.session, as_waypoint(obs), obs.rgb if self._keep_rgb else None)
         timings = {}
         if request.operator_instruction:
             instruction, assessment = request.operator_instruction, "operator instruction (supervisor not asked)"
@@ -139,7 +143,7 @@ class RacerBackend(PolicyBackend):
             # Without the previous observation (a new server, a lost session) the state is described as unknown.
             description = "" if first else robot_state_description(previous, obs)
             out = self.supervisor.next_instruction(obs.rgb, request.goal, None if first else request.prev_instruction,
-                                                   description)
+                                                   description, previous_rgb)
             timings["supervisor_ms"] = (time.perf_counter() - t0) * 1e3
             if out.ask_for_help:
                 return StepReply(assessment=out.analysis or out.raw, instruction=out.next_instruction,
@@ -154,9 +158,9 @@ class RacerBackend(PolicyBackend):
         return StepReply(assessment=assessment, instruction=instruction, ask_for_help=False, waypoint=waypoint,
                          timings_ms=timings)
 
-    def _remember(self, session: str, state: Waypoint) -> None:
+    def _remember(self, session: str, state: Waypoint, rgb: np.ndarray | None) -> None:
         self._last.pop(session, None)
-        self._last[session] = state
+        self._last[session] = (state, rgb)
         while len(self._last) > _MAX_SESSIONS:
             self._last.pop(next(iter(self._last)))
 

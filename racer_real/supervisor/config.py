@@ -27,6 +27,9 @@ class TinyLlavaConfig:
     text_intermediate: int = 688  # ~ 8/3 x hidden, Llama's SwiGLU ratio
     max_positions: int = 1024  # image tokens + prompt + reply must fit
     vocab_size: int = 1024  # target size for the byte-level BPE; a small corpus yields fewer tokens
+    # The tower also reads the step before's front image, stacked on the current one as 3 more channels:
+    # a wreck is a change (a can that stood now lies), which one image of a new scene does not show.
+    previous_image: bool = False
 
     def __post_init__(self):
         if self.image_size % self.patch_size:

@@ -3,7 +3,8 @@
 Step i of an episode holds the observation at keyframe i and the action taken from it. The
 supervisor at step i sees the front image of step i, the task goal, the instruction given for
 step i-1's action and the heuristic description of how the robot's state changed from step i-1
-to step i; it must say how that action went and give step i's instruction:
+to step i (a tower with `tiny.previous_image` also reads step i-1's front image); it must say how that
+action went and give step i's instruction:
 
 - a catastrophic step (the scene is beyond recovery) -> failure, ask a human for help;
 - after a perturbation, or wherever the step records a failure reason -> failure, with the
@@ -38,6 +39,7 @@ class SupervisorSample:
     """One training or evaluation example."""
 
     image: np.ndarray  # (H, W, 3) uint8 front RGB, resized when the builder was asked to
+    previous_image: np.ndarray | None = None  # the step before's front image, alike (None on the first step)
     goal: str
     prev_instruction: str | None  # None on the first step
     state_description: str  # "" on the first step
@@ -67,6 +69,14 @@ def samples_from_episode(episode: Episode, variant: str = "rich", image_size: tu
     decoded); `image_size` (width, height) shrinks images to bound memory."""
     samples = []
     steps = episode.steps
+    small: dict[int, np.ndarray] = {}  # step -> its resized image, shared by its sample and the next one's
+
+    def image_of(j: int) -> np.ndarray:
+        if j not in small:
+            small[j] = _resize(steps[j].rgb, image_size)
+            steps[j].images.release()  # keep the (small) copy only: a store's decoded steps do not fit in memory
+        return small[j]
+
     for i, step in enumerate(steps):
         ask_for_help = step.transition_type is TransitionType.CATASTROPHIC
         next_instruction = instruction_of(step, variant)
@@ -90,12 +100,10 @@ def samples_from_episode(episode: Episode, variant: str = "rich", image_size: tu
             target = compose_reply(assessment, next_instruction, analysis, ask_for_help=ask_for_help)
         if ask_for_help:
             next_instruction = HELP_INSTRUCTION
-        image = _resize(step.rgb, image_size)
-        step.images.release()  # keep the (small) copy only: a store's decoded steps do not fit in memory
         samples.append(SupervisorSample(
-            image=image, goal=episode.goal, prev_instruction=prev_instruction,
-            state_description=description, target=target, next_instruction=next_instruction,
-            assessment=assessment, ask_for_help=ask_for_help, task=episode.task,
+            image=image_of(i), previous_image=image_of(i - 1) if i else None, goal=episode.goal,
+            prev_instruction=prev_instruction, state_description=description, target=target,
+            next_instruction=next_instruction, assessment=assessment, ask_for_help=ask_for_help, task=episode.task,
             episode_id=episode.episode_id or "", family=episode.info.parent_id or episode.episode_id or "",
             step_index=i))
     return samples

@@ -61,9 +61,12 @@ class Supervisor:
         return self._model
 
     @torch.inference_mode()
-    def generate_reply(self, image: np.ndarray, prompt: str, max_new_tokens: int | None = None) -> str:
-        """The raw reply text for a full prompt."""
-        enc = encode_prompt(self._model.processor, image, prompt, self.config.system_prompt)
+    def generate_reply(self, image: np.ndarray, prompt: str, max_new_tokens: int | None = None,
+                       previous_image: np.ndarray | None = None) -> str:
+        """The raw reply text for a full prompt (`previous_image`: the step before's front image, read by a
+        tower that stacks them; without it such a tower sees the current image twice, as on a first step)."""
+        enc = encode_prompt(self._model.processor, image, prompt, self.config.system_prompt,
+                            self._model.previous_input(image, previous_image))
         device = next(self._model.model.parameters()).device
         enc = {k: v.to(device) for k, v in enc.items()}
         out = self._model.model.generate(**enc, max_new_tokens=max_new_tokens or self.config.train.max_new_tokens,
@@ -72,9 +75,10 @@ class Supervisor:
         return self._model.tokenizer.decode(new_tokens, skip_special_tokens=True).strip()
 
     def next_instruction(self, image: np.ndarray, goal: str, prev_instruction: str | None,
-                         state_description: str = "") -> SupervisorOutput:
+                         state_description: str = "", previous_image: np.ndarray | None = None) -> SupervisorOutput:
         """`prev_instruction` None means the first step of an episode."""
-        reply = self.generate_reply(image, build_prompt(goal, prev_instruction, state_description))
+        reply = self.generate_reply(image, build_prompt(goal, prev_instruction, state_description),
+                                    previous_image=previous_image)
         output = parse_reply(reply)
         if not output.well_formed:
             logger.warning("supervisor reply is not in the expected form: %r", reply[:200])

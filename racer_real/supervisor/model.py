@@ -12,6 +12,7 @@ import json
 import logging
 from pathlib import Path
 
+import numpy as np
 import torch
 from transformers import (
     AutoTokenizer,
@@ -35,6 +36,7 @@ logger = logging.getLogger(__name__)
 # CLIP's "default" feature strategy drops the CLS token: the processor must then add one image
 # token fewer than the tower outputs, i.e. num_additional_image_tokens = 1 (0 for SigLIP "full").
 _CLIP_ADDITIONAL_TOKENS = 1
+_RGB = 3
 _CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)
 _CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
 
@@ -50,6 +52,19 @@ class SupervisorModel:
     def tokenizer(self):
         return self.processor.tokenizer
 
+    @property
+    def stacks_previous_image(self) -> bool:
+        """Whether the tower reads (previous, current) front images stacked channel-wise (tiny `previous_image`)."""
+        vision = getattr(self.model.config, "vision_config", None)
+        return getattr(vision, "num_channels", _RGB) == 2 * _RGB
+
+    def previous_input(self, image: np.ndarray, previous_image: np.ndarray | None) -> np.ndarray | None:
+        """What a tower that stacks images reads as the step before: the previous image, or on a first
+        step (None) the current one again, nothing having changed yet; None for a tower of one image."""
+        if not self.stacks_previous_image:
+            return None
+        return image if previous_image is None else previous_image
+
 
 def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:
     """A random-initialised LlavaForConditionalGeneration sized by `cfg` for `tokenizer`."""
@@ -58,7 +73,8 @@ def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:
         raise ConfigError("the tokenizer has no <image> token: train it with racer_real.supervisor.tokenizer")
     vision = CLIPVisionConfig(hidden_size=cfg.vision_hidden, intermediate_size=4 * cfg.vision_hidden,
                               num_hidden_layers=cfg.vision_layers, num_attention_heads=cfg.vision_heads,
-                              image_size=cfg.image_size, patch_size=cfg.patch_size, projection_dim=cfg.vision_hidden)
+                              image_size=cfg.image_size, patch_size=cfg.patch_size, projection_dim=cfg.vision_hidden,
+                              num_channels=2 * _RGB if cfg.previous_image else _RGB)
     text = LlamaConfig(hidden_size=cfg.text_hidden, intermediate_size=cfg.text_intermediate,
                        num_hidden_layers=cfg.text_layers, num_attention_heads=cfg.text_heads,
                        num_key_value_heads=cfg.text_heads, vocab_size=len(tokenizer),

@@ -102,9 +102,10 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
     same_task = _by_task(samples)
     for step in range(start_step, total_steps):
         chosen = _batch_samples(samples, step, settings.batch_size, settings.seed)
-        images = shown_images(chosen, same_task, step, settings.seed, settings.image_mismatch_fraction)
-        batch = collate([encode_example(processor, image, s.prompt, s.target, config.system_prompt)
-                         for s, image in zip(chosen, images)], pad_id)
+        shown = image_sources(chosen, same_task, step, settings.seed, settings.image_mismatch_fraction)
+        batch = collate([encode_example(processor, seen.image, s.prompt, s.target, config.system_prompt,
+                                        supervisor.previous_input(seen.image, seen.previous_image))
+                         for s, seen in zip(chosen, shown)], pad_id)
         loss = model(**batch).loss
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -180,24 +181,23 @@ def _by_task(samples: list[SupervisorSample]) -> dict[str, list[SupervisorSample
     return {task: list(found.values()) for task, found in grouped.items()}
 
 
-def shown_images(batch: list[SupervisorSample], same_task: dict[str, list[SupervisorSample]], step: int,
-                 seed: int, mismatch_fraction: float) -> list[np.ndarray]:
-    """The image each sample of a batch is trained on: its own, or (modality dropout) with probability
-    `mismatch_fraction` another sample's of the same task, so the swap cannot be told by the scene's
-    kind. A fixed function of (seed, step), so a resumed run sees the same images."""
+def image_sources(batch: list[SupervisorSample], same_task: dict[str, list[SupervisorSample]], step: int,
+                  seed: int, mismatch_fraction: float) -> list[SupervisorSample]:
+    """The sample whose image(s) each sample of a batch is trained on: itself, or (modality dropout) with
+    probability `mismatch_fraction` another sample of the same task, so the swap cannot be told by the
+    scene's kind. A fixed function of (seed, step), so a resumed run sees the same images."""
     if not mismatch_fraction:
-        return [s.image for s in batch]
+        return list(batch)
     rng = np.random.default_rng([seed, step, 1])
-    images = []
+    sources = []
     for s in batch:
         donors = same_task[s.task]
         swap, pick = rng.random() < mismatch_fraction, int(rng.integers(len(donors)))
         if swap and len(donors) > 1:
-            donor = donors[pick] if donors[pick] is not s else donors[(pick + 1) % len(donors)]
-            images.append(donor.image)
+            sources.append(donors[pick] if donors[pick] is not s else donors[(pick + 1) % len(donors)])
         else:
-            images.append(s.image)
-    return images
+            sources.append(s)
+    return sources
 
 
 def _warmup_linear(warmup: int, total: int):

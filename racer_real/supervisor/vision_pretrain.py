@@ -24,6 +24,7 @@ from racer_real.language.heuristic import DIRECTION_NAMES
 from racer_real.language.semantics import read_instruction
 from racer_real.supervisor.config import VisionPretrainSettings
 from racer_real.supervisor.data import SupervisorSample
+from racer_real.supervisor.encoding import pixels
 from racer_real.supervisor.model import SupervisorModel
 
 logger = logging.getLogger(__name__)
@@ -85,8 +86,10 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
 
     def logits(batch: Sequence[SupervisorSample]) -> torch.Tensor:
         # The processor's own resize and normalisation: the tower learns on what it will be shown.
-        pixels = image_processor(images=[s.image for s in batch], return_tensors="pt")["pixel_values"]
-        hidden = tower(pixels, output_hidden_states=True).hidden_states[layer]
+        previous = ([supervisor.previous_input(s.image, s.previous_image) for s in batch]
+                    if supervisor.stacks_previous_image else None)
+        values = pixels(image_processor, [s.image for s in batch], previous)
+        hidden = tower(values, output_hidden_states=True).hidden_states[layer]
         return head((hidden[:, 1:] if drop_cls else hidden).mean(dim=1))
 
     train_labels = _labels(train)  # read once: the regexes would otherwise run every epoch

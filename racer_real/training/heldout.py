@@ -129,7 +129,8 @@ def _run(args) -> dict:
     donors = np.arange(len(samples))  # whose image each sample is scored with
     if args.images == "shuffled":
         donors = image_donors(len(samples), args.seed)
-        samples = [dataclasses.replace(s, image=samples[j].image) for s, j in zip(samples, donors)]
+        samples = [dataclasses.replace(s, image=samples[j].image, previous_image=samples[j].previous_image)
+                   for s, j in zip(samples, donors)]
     if not samples:
         raise ConfigError(f"{args.store} has no held-out supervisor samples for recipe {recipe.name}: annotate it "
                           "(python -m racer_real.annotate) or raise the recipe's validation_fraction")

@@ -63,7 +63,7 @@ def _waypoint_metrics(predicted: list[Waypoint], targets: list[Waypoint]) -> dic
 def supervisor_replies(supervisor, samples, progress=None) -> list:
     """The supervisor's greedy reply to every sample (`progress`: an iterable wrapper, e.g. a bar)."""
     wrap = progress or (lambda items: items)
-    return [supervisor.next_instruction(s.image, s.goal, s.prev_instruction, s.state_description)
+    return [supervisor.next_instruction(s.image, s.goal, s.prev_instruction, s.state_description, s.previous_image)
             for s in wrap(samples)]
 
 

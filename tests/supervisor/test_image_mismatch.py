@@ -9,7 +9,7 @@ from racer_real.errors import ConfigError
 from racer_real.supervisor import SupervisorConfig, train_supervisor
 from racer_real.supervisor.config import TinyLlavaConfig, TrainSettings
 from racer_real.supervisor.data import samples_from_episodes
-from racer_real.supervisor.train import _by_task, shown_images
+from racer_real.supervisor.train import _by_task, image_sources
 
 SMALL = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
                         text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
@@ -22,41 +22,36 @@ def samples(episodes):
     return [dataclasses.replace(s, task="task_a" if i % 2 else "task_b") for i, s in enumerate(found)]
 
 
-def _owner(image, samples):
-    return next(s for s in samples if s.image is image)
-
-
 def test_no_mismatch_shows_every_sample_its_own_image(samples):
-    assert all(a is s.image for a, s in zip(shown_images(samples, _by_task(samples), 0, 0, 0.0), samples))
+    assert all(a is s for a, s in zip(image_sources(samples, _by_task(samples), 0, 0, 0.0), samples))
 
 
 def test_swaps_stay_in_the_task_come_at_the_asked_rate_and_replay(samples):
     same_task = _by_task(samples)
     swapped = shown = 0
     for step in range(200):
-        images = shown_images(samples, same_task, step, 0, 0.4)
-        assert all(a is b for a, b in zip(images, shown_images(samples, same_task, step, 0, 0.4)))  # replayable
-        for s, image in zip(samples, images):
-            donor = _owner(image, samples)
+        donors = image_sources(samples, same_task, step, 0, 0.4)
+        assert all(a is b for a, b in zip(donors, image_sources(samples, same_task, step, 0, 0.4)))  # replayable
+        for s, donor in zip(samples, donors):
             assert donor.task == s.task
             swapped += donor is not s
             shown += 1
     assert 0.35 < swapped / shown < 0.45
-    other_seed = shown_images(samples, same_task, 0, 1, 0.4)
-    assert any(a is not b for a, b in zip(other_seed, shown_images(samples, same_task, 0, 0, 0.4)))
+    other_seed = image_sources(samples, same_task, 0, 1, 0.4)
+    assert any(a is not b for a, b in zip(other_seed, image_sources(samples, same_task, 0, 0, 0.4)))
 
 
 def test_repeated_samples_are_one_donor_and_never_their_own(samples):
     repeated = samples + [samples[0]] * 20  # as repeat_help makes them: references
     same_task = _by_task(repeated)
     assert sum(len(v) for v in same_task.values()) == len(samples)
-    kept = sum(shown_images([samples[0]], same_task, step, 0, 0.95)[0] is samples[0].image for step in range(100))
+    kept = sum(image_sources([samples[0]], same_task, step, 0, 0.95)[0] is samples[0] for step in range(100))
     assert kept <= 12  # 5 expected; counting the 21 references as donors kept it most of the time
 
 
 def test_a_task_of_one_sample_keeps_its_image(samples):
     lonely = [dataclasses.replace(samples[0], task="alone")]
-    assert shown_images(lonely, _by_task(lonely), 0, 0, 0.9)[0] is lonely[0].image
+    assert image_sources(lonely, _by_task(lonely), 0, 0, 0.9)[0] is lonely[0]
 
 
 def test_training_sees_the_swapped_images(samples, tmp_path):
