@@ -12,6 +12,7 @@ same number of new tokens.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -91,14 +92,18 @@ def _lora_parameters(model: torch.nn.Module, lora: LoraSettings) -> int:
                if isinstance(m, torch.nn.Linear) and pattern.fullmatch(name))
 
 
-def _latency(supervisor: SupervisorModel, image: np.ndarray, prompt: str, new_tokens: int, repeats: int):
-    enc = encode_prompt(supervisor.processor, image, prompt)
+def _latency(supervisor: SupervisorModel, image: np.ndarray, previous: np.ndarray, prompt: str, new_tokens: int,
+             repeats: int):
+    def encode():  # a tower that stacks images also reads the frame before
+        return encode_prompt(supervisor.processor, image, prompt, previous_image=supervisor.previous_input(image,
+                                                                                                            previous))
+    enc = encode()
     times, encode_times = [], []
     with torch.inference_mode():
         supervisor.model.generate(**enc, max_new_tokens=2, min_new_tokens=2, do_sample=False)  # warm-up
         for _ in range(repeats):
             t0 = time.perf_counter()
-            enc = encode_prompt(supervisor.processor, image, prompt)
+            enc = encode()
             t1 = time.perf_counter()
             supervisor.model.generate(**enc, max_new_tokens=new_tokens, min_new_tokens=new_tokens, do_sample=False)
             times.append(time.perf_counter() - t1)
@@ -120,15 +125,17 @@ def main(argv=None) -> int:
     tokenizer = train_tokenizer(_corpus(), vocab_size=1024)
     tiny_cfg = TinyLlavaConfig()
     models = {"tiny Llava (default)": build_tiny_llava(tiny_cfg, tokenizer),
+              "tiny Llava, frame before stacked": build_tiny_llava(
+                  dataclasses.replace(tiny_cfg, previous_image=True), tokenizer),
               "tiny-width LLaVA-NeXT (peer)": _llava_next_peer(tokenizer, tiny_cfg)}
-    image = np.random.default_rng(args.seed).integers(0, 255, (480, 848, 3), dtype=np.uint8)  # D455 colour size
+    image, previous = np.random.default_rng(args.seed).integers(0, 255, (2, 480, 848, 3), dtype=np.uint8)  # D455
     corpus = _corpus()
     prompt = corpus[0]
 
     rows = []
     for name, supervisor in models.items():
         supervisor.model.eval()
-        length, enc_ms, gen_ms = _latency(supervisor, image, prompt, args.new_tokens, args.repeats)
+        length, enc_ms, gen_ms = _latency(supervisor, image, previous, prompt, args.new_tokens, args.repeats)
         rows.append({"model": name, "parameters": count_parameters(supervisor.model), "prompt_tokens": length,
                      "encode_ms_median": float(np.median(enc_ms)),
                      "generate_ms_median": float(np.median(gen_ms)), "generate_ms_p90": float(np.percentile(gen_ms, 90))})
