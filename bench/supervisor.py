@@ -94,9 +94,8 @@ def _lora_parameters(model: torch.nn.Module, lora: LoraSettings) -> int:
 
 def _latency(supervisor: SupervisorModel, image: np.ndarray, previous: np.ndarray, prompt: str, new_tokens: int,
              repeats: int):
-    def encode():  # a tower that stacks images also reads the frame before
-        return encode_prompt(supervisor.processor, image, prompt, previous_image=supervisor.previous_input(image,
-                                                                                                            previous))
+    def encode():  # a tower of the change also reads the frame before
+        return encode_prompt(supervisor.processor, image, prompt, pixel_values=supervisor.frame_input(image, previous))
     enc = encode()
     times, encode_times = [], []
     with torch.inference_mode():
@@ -125,8 +124,8 @@ def main(argv=None) -> int:
     tokenizer = train_tokenizer(_corpus(), vocab_size=1024)
     tiny_cfg = TinyLlavaConfig()
     models = {"tiny Llava (default)": build_tiny_llava(tiny_cfg, tokenizer),
-              "tiny Llava, frame before stacked": build_tiny_llava(
-                  dataclasses.replace(tiny_cfg, previous_image=True), tokenizer),
+              "tiny Llava, change from the frame before": build_tiny_llava(
+                  dataclasses.replace(tiny_cfg, image_input="change"), tokenizer),
               "tiny-width LLaVA-NeXT (peer)": _llava_next_peer(tokenizer, tiny_cfg)}
     image, previous = np.random.default_rng(args.seed).integers(0, 255, (2, 480, 848, 3), dtype=np.uint8)  # D455
     corpus = _corpus()

@@ -1,6 +1,6 @@
-# supervisor_help_ruin with a tower that reads the step before's front image stacked on the current one
-# (tiny.previous_image): a wreck is a change (a can that stood now lies), which one image of a scene the
-# tower never saw did not show it (docs/training.md). Same stores, same stage and language model.
+# supervisor_help_ruin with a tower that reads the change from the step before (tiny.image_input: change,
+# the current front image minus the one before): a wreck is a change (a can that stood now lies), which one
+# image of a scene the tower never saw did not show it (docs/training.md). Same stores, stage and LM.
 #   bash tools/supervisor_help.sh --recipe supervisor_help_change
 # or, with the stores built:
 #   python -m racer_real.train data/aug240help --out runs/supervisor_help_change \
@@ -11,7 +11,7 @@ supervisor_config: supervisor_tiny.yaml
 supervisor_overrides:
   tiny:
     image_size: 112      # 49 image tokens: ~0.5 s per step of 8 on two threads
-    previous_image: true # the tower reads the step before's front image too (6 channels)
+    image_input: change  # the tower reads the current front image minus the step before's
   vision_pretrain:
     epochs: 8            # ~35 s each (half of every batch a wreck); the epoch that tells held-out
                          # families' wrecks apart best is kept

@@ -90,7 +90,7 @@ class RacerBackend(PolicyBackend):
                           else "supervisor", **(model_ids or {})}
         # session -> its previous end-effector state and (for a supervisor that reads it) front image
         self._last: dict[str, tuple[Waypoint, np.ndarray | None]] = {}
-        self._keep_rgb = supervisor is not None and supervisor.model.stacks_previous_image
+        self._keep_rgb = supervisor is not None and supervisor.model.reads_frame_before
 
     @classmethod
     def from_checkpoint(cls, checkpoint_dir: str | Path, config: RacerBackendConfig = RacerBackendConfig()):

@@ -10,6 +10,7 @@ from racer_real.errors import ConfigError, closest_names
 
 ARCHITECTURES = ("tiny_llava", "llava_next")
 VARIANTS = ("rich", "simple", "rich_no_failure_analysis")
+IMAGE_INPUTS = ("current", "stacked", "change")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -27,9 +28,10 @@ class TinyLlavaConfig:
     text_intermediate: int = 688  # ~ 8/3 x hidden, Llama's SwiGLU ratio
     max_positions: int = 1024  # image tokens + prompt + reply must fit
     vocab_size: int = 1024  # target size for the byte-level BPE; a small corpus yields fewer tokens
-    # The tower also reads the step before's front image, stacked on the current one as 3 more channels:
-    # a wreck is a change (a can that stood now lies), which one image of a new scene does not show.
-    previous_image: bool = False
+    # What the tower reads (IMAGE_INPUTS): the front image; or also the step before's, "stacked" on it as 3
+    # more channels; or only the "change" from it (current minus before): a wreck is a change (a can that
+    # stood now lies), which one image of a scene never seen did not show a tower trained from scratch.
+    image_input: str = "current"
 
     def __post_init__(self):
         if self.image_size % self.patch_size:
@@ -38,6 +40,9 @@ class TinyLlavaConfig:
             raise ConfigError("hidden sizes must be multiples of their head counts")
         if self.vocab_size < 300:
             raise ConfigError(f"vocab_size {self.vocab_size} is below the 256 byte tokens plus specials; use >= 300")
+        if self.image_input not in IMAGE_INPUTS:
+            raise ConfigError(f"tiny.image_input must be one of {IMAGE_INPUTS}, got {self.image_input!r}; "
+                              f"{closest_names(self.image_input, IMAGE_INPUTS)}")
         if self.max_positions <= self.num_image_tokens:
             raise ConfigError(f"max_positions {self.max_positions} leaves no room after {self.num_image_tokens} "
                               "image tokens")

@@ -22,33 +22,21 @@ def chat_prompt(tokenizer, prompt: str, system_prompt: str = "") -> str:
 
 
 def encode_prompt(processor, image: np.ndarray, prompt: str, system_prompt: str = "",
-                  previous_image: np.ndarray | None = None) -> dict[str, torch.Tensor]:
-    """Model inputs for generation: input_ids, attention_mask, pixel_values (and image_sizes). With
-    `previous_image` (for a tower that stacks them) its pixels come first, channel-wise."""
+                  pixel_values: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    """Model inputs for generation: input_ids, attention_mask, pixel_values (and image_sizes); `pixel_values`
+    replaces the processor's own (a tower that reads the frame before: SupervisorModel.frame_input)."""
     text = chat_prompt(processor.tokenizer, prompt, system_prompt)
-    enc = dict(processor(images=[_pil(image)], text=[text], return_tensors="pt", add_special_tokens=False))
-    if previous_image is not None:
-        enc["pixel_values"] = torch.cat([pixels(processor.image_processor, [previous_image]), enc["pixel_values"]],
-                                        dim=1)
+    pil = Image.fromarray(np.asarray(image, dtype=np.uint8))
+    enc = dict(processor(images=[pil], text=[text], return_tensors="pt", add_special_tokens=False))
+    if pixel_values is not None:
+        enc["pixel_values"] = pixel_values
     return enc
 
 
-def pixels(image_processor, images, previous_images=None) -> torch.Tensor:
-    """(B, 3, H, W) pixel values as the processor makes them; with `previous_images`, (B, 6, H, W): each
-    previous image's channels, then its current one's."""
-    def of(batch):
-        return image_processor(images=[_pil(i) for i in batch], return_tensors="pt")["pixel_values"]
-    return of(images) if previous_images is None else torch.cat([of(previous_images), of(images)], dim=1)
-
-
-def _pil(image: np.ndarray) -> Image.Image:
-    return Image.fromarray(np.asarray(image, dtype=np.uint8))
-
-
 def encode_example(processor, image: np.ndarray, prompt: str, target: str, system_prompt: str = "",
-                   previous_image: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+                   pixel_values: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Inputs + labels for one training example (labels only on the reply and its end token)."""
-    enc = encode_prompt(processor, image, prompt, system_prompt, previous_image)
+    enc = encode_prompt(processor, image, prompt, system_prompt, pixel_values)
     tokenizer = processor.tokenizer
     reply = tokenizer(" " + target, add_special_tokens=False, return_tensors="pt")["input_ids"][0]
     reply = torch.cat([reply, torch.tensor([tokenizer.eos_token_id])])

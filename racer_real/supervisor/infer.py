@@ -64,9 +64,9 @@ class Supervisor:
     def generate_reply(self, image: np.ndarray, prompt: str, max_new_tokens: int | None = None,
                        previous_image: np.ndarray | None = None) -> str:
         """The raw reply text for a full prompt (`previous_image`: the step before's front image, read by a
-        tower that stacks them; without it such a tower sees the current image twice, as on a first step)."""
+        tower with a `tiny.image_input` other than "current"; None stands for a first step: no change)."""
         enc = encode_prompt(self._model.processor, image, prompt, self.config.system_prompt,
-                            self._model.previous_input(image, previous_image))
+                            self._model.frame_input(image, previous_image))
         device = next(self._model.model.parameters()).device
         enc = {k: v.to(device) for k, v in enc.items()}
         out = self._model.model.generate(**enc, max_new_tokens=max_new_tokens or self.config.train.max_new_tokens,

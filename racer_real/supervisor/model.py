@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from PIL import Image
 from transformers import (
     AutoTokenizer,
     CLIPImageProcessorPil,
@@ -53,17 +54,33 @@ class SupervisorModel:
         return self.processor.tokenizer
 
     @property
-    def stacks_previous_image(self) -> bool:
-        """Whether the tower reads (previous, current) front images stacked channel-wise (tiny `previous_image`)."""
-        vision = getattr(self.model.config, "vision_config", None)
-        return getattr(vision, "num_channels", _RGB) == 2 * _RGB
+    def image_input(self) -> str:
+        """What the tower reads (TinyLlavaConfig.image_input), as saved with the weights."""
+        return getattr(self.model.config, "image_input", "current")
 
-    def previous_input(self, image: np.ndarray, previous_image: np.ndarray | None) -> np.ndarray | None:
-        """What a tower that stacks images reads as the step before: the previous image, or on a first
-        step (None) the current one again, nothing having changed yet; None for a tower of one image."""
-        if not self.stacks_previous_image:
-            return None
-        return image if previous_image is None else previous_image
+    @property
+    def reads_frame_before(self) -> bool:
+        return self.image_input != "current"
+
+    def tower_pixels(self, images, previous_images=None) -> torch.Tensor:
+        """The tower's input for a batch of front images and the frames before them (None, or None for one:
+        a first step, where nothing has changed yet and the image stands for its own before)."""
+        current = _processed(self.processor.image_processor, images)
+        if not self.reads_frame_before:
+            return current
+        previous_images = previous_images or [None] * len(images)
+        before = _processed(self.processor.image_processor,
+                            [i if p is None else p for i, p in zip(images, previous_images, strict=True)])
+        return torch.cat([before, current], dim=1) if self.image_input == "stacked" else current - before
+
+    def frame_input(self, image: np.ndarray, previous_image: np.ndarray | None) -> torch.Tensor | None:
+        """One step's tower input where it is not the processor's own (None for a tower of the current image)."""
+        return self.tower_pixels([image], [previous_image]) if self.reads_frame_before else None
+
+
+def _processed(image_processor, images) -> torch.Tensor:
+    return image_processor(images=[Image.fromarray(np.asarray(i, dtype=np.uint8)) for i in images],
+                           return_tensors="pt")["pixel_values"]
 
 
 def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:
@@ -74,7 +91,7 @@ def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:
     vision = CLIPVisionConfig(hidden_size=cfg.vision_hidden, intermediate_size=4 * cfg.vision_hidden,
                               num_hidden_layers=cfg.vision_layers, num_attention_heads=cfg.vision_heads,
                               image_size=cfg.image_size, patch_size=cfg.patch_size, projection_dim=cfg.vision_hidden,
-                              num_channels=2 * _RGB if cfg.previous_image else _RGB)
+                              num_channels=2 * _RGB if cfg.image_input == "stacked" else _RGB)
     text = LlamaConfig(hidden_size=cfg.text_hidden, intermediate_size=cfg.text_intermediate,
                        num_hidden_layers=cfg.text_layers, num_attention_heads=cfg.text_heads,
                        num_key_value_heads=cfg.text_heads, vocab_size=len(tokenizer),
@@ -83,7 +100,7 @@ def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:
                        tie_word_embeddings=True)
     config = LlavaConfig(vision_config=vision, text_config=text, image_token_id=image_token_id,
                          vision_feature_select_strategy="default", vision_feature_layer=-1,
-                         projector_hidden_act="gelu")
+                         projector_hidden_act="gelu", image_input=cfg.image_input)
     model = LlavaForConditionalGeneration(config)
     _set_generation_ids(model, tokenizer)
     image_processor = CLIPImageProcessorPil(size={"height": cfg.image_size, "width": cfg.image_size},

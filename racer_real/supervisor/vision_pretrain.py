@@ -24,7 +24,6 @@ from racer_real.language.heuristic import DIRECTION_NAMES
 from racer_real.language.semantics import read_instruction
 from racer_real.supervisor.config import VisionPretrainSettings
 from racer_real.supervisor.data import SupervisorSample
-from racer_real.supervisor.encoding import pixels
 from racer_real.supervisor.model import SupervisorModel
 
 logger = logging.getLogger(__name__)
@@ -82,13 +81,10 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
     torch.nn.init.zeros_(head.bias)
     optimizer = torch.optim.AdamW([*tower.parameters(), *head.parameters()], lr=settings.lr,
                                   weight_decay=settings.weight_decay)
-    image_processor = supervisor.processor.image_processor
 
     def logits(batch: Sequence[SupervisorSample]) -> torch.Tensor:
         # The processor's own resize and normalisation: the tower learns on what it will be shown.
-        previous = ([supervisor.previous_input(s.image, s.previous_image) for s in batch]
-                    if supervisor.stacks_previous_image else None)
-        values = pixels(image_processor, [s.image for s in batch], previous)
+        values = supervisor.tower_pixels([s.image for s in batch], [s.previous_image for s in batch])
         hidden = tower(values, output_hidden_states=True).hidden_states[layer]
         return head((hidden[:, 1:] if drop_cls else hidden).mean(dim=1))
 

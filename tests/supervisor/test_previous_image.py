@@ -1,4 +1,5 @@
-"""`tiny.previous_image`: the tower reads the step before's front image stacked on the current one."""
+"""`tiny.image_input`: the tower reads the front image, or also the step before's ("stacked"), or only the
+change from it ("change")."""
 
 import dataclasses
 
@@ -6,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from racer_real.errors import ConfigError
 from racer_real.supervisor import Supervisor, SupervisorConfig, train_supervisor
 from racer_real.supervisor.config import TinyLlavaConfig, TrainSettings, VisionPretrainSettings
 from racer_real.supervisor.data import _resize, corpus, samples_from_episode, samples_from_episodes
@@ -14,9 +16,9 @@ from racer_real.supervisor.model import build_tiny_llava
 from racer_real.supervisor.tokenizer import train_tokenizer
 from racer_real.supervisor.vision_pretrain import pretrain_vision_tower
 
-ONE = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
-                      text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
-STACKED = dataclasses.replace(ONE, previous_image=True)
+CURRENT = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
+                          text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
+INPUTS = {name: dataclasses.replace(CURRENT, image_input=name) for name in ("current", "stacked", "change")}
 
 
 @pytest.fixture(scope="module")
@@ -40,22 +42,24 @@ def test_each_sample_carries_the_step_befores_image(episodes):
     assert wrecks and all(s.previous_image is not None and s.previous_image.shape == (64, 64, 3) for s in wrecks)
 
 
-def test_a_stacking_tower_reads_the_previous_image_and_a_one_image_tower_does_not(samples):
+@pytest.mark.parametrize("image_input, channels", [("current", 3), ("stacked", 6), ("change", 3)])
+def test_the_tower_reads_the_frame_before_as_asked(samples, image_input, channels):
     s = next(x for x in samples if x.previous_image is not None)
     other = np.full_like(s.previous_image, 30)
-    for tiny, stacks in ((STACKED, True), (ONE, False)):
-        built = _built(tiny, samples)
-        assert built.stacks_previous_image is stacks
-        built.model.eval()
+    built = _built(INPUTS[image_input], samples)
+    built.model.eval()
+    reads = image_input != "current"
+    assert built.image_input == image_input and built.reads_frame_before is reads
 
-        def logits(previous):
-            enc = encode_prompt(built.processor, s.image, s.prompt, previous_image=built.previous_input(s.image,
-                                                                                                       previous))
-            assert enc["pixel_values"].shape[1] == (6 if stacks else 3)
-            with torch.no_grad():
-                return built.model(**enc).logits
-        assert torch.equal(logits(None), logits(s.image))  # a first step: the current image twice
-        assert torch.equal(logits(s.previous_image), logits(other)) is not stacks
+    def logits(previous):
+        enc = encode_prompt(built.processor, s.image, s.prompt, pixel_values=built.frame_input(s.image, previous))
+        assert enc["pixel_values"].shape[1] == channels
+        with torch.no_grad():
+            return built.model(**enc).logits
+    assert torch.equal(logits(None), logits(s.image))  # a first step: the image is its own before
+    assert torch.equal(logits(s.previous_image), logits(other)) is not reads
+    if image_input == "change":
+        assert not built.tower_pixels([s.image], [s.image]).any()  # nothing moved: nothing to see
 
 
 def test_the_change_tells_a_wreck_where_one_image_cannot(samples):
@@ -64,21 +68,24 @@ def test_the_change_tells_a_wreck_where_one_image_cannot(samples):
     wrecks = [dataclasses.replace(w, image=named[i].image, previous_image=np.full_like(named[i].image, 20))
               for i, w in enumerate(s for s in samples if s.ask_for_help)]
     settings = VisionPretrainSettings(epochs=10, batch_size=4, lr=3e-3, validation_fraction=0.0, targets=("ruin",))
-    final = {}
-    for tiny in (ONE, STACKED):
-        final[tiny.previous_image] = pretrain_vision_tower(_built(tiny, samples), named + wrecks, settings,
-                                                           progress=False).history[-1]["train_loss"]
-    assert final[True] < 0.3 * final[False]
+    final = {name: pretrain_vision_tower(_built(tiny, samples), named + wrecks, settings,
+                                         progress=False).history[-1]["train_loss"] for name, tiny in INPUTS.items()}
+    assert final["stacked"] < 0.3 * final["current"] and final["change"] < 0.3 * final["current"]
 
 
-def test_trained_and_saved_with_the_previous_frame(samples, tmp_path):
-    config = SupervisorConfig(tiny=STACKED, train=TrainSettings(batch_size=4, max_steps=30, lr=3e-3, warmup_steps=1,
-                                                                max_new_tokens=8),
+def test_trained_and_saved_with_the_change(samples, tmp_path):
+    config = SupervisorConfig(tiny=INPUTS["change"], train=TrainSettings(batch_size=4, max_steps=3, lr=3e-3,
+                                                                         warmup_steps=1, max_new_tokens=8),
                               vision_pretrain=VisionPretrainSettings(epochs=1, batch_size=4, targets=("ruin",),
                                                                      validation_fraction=0.0))
     train_supervisor(config, samples, tmp_path, progress=False)
     supervisor = Supervisor.from_pretrained(tmp_path)
-    assert supervisor.model.stacks_previous_image
+    assert supervisor.model.image_input == "change"  # saved with the weights
     s = next(x for x in samples if x.previous_image is not None)
     assert supervisor.generate_reply(s.image, s.prompt, 8) == supervisor.generate_reply(s.image, s.prompt, 8,
                                                                                         s.image)
+
+
+def test_an_unknown_image_input_is_refused():
+    with pytest.raises(ConfigError, match="image_input"):
+        TinyLlavaConfig(image_input="difference")
