@@ -5,6 +5,9 @@
 # or, with the stores built:
 #   python -m racer_real.train data/aug240help --out runs/supervisor_help_change \
 #       --recipe training/supervisor_help_change.yaml --part supervisor
+# Measured (docs/training.md): 53 min on the 2-core VM; the stage kept epoch 1 (12 of 20 held-out families'
+# wrecks at 0.5% false alarms); held out (910) at the calibration-chosen bias 8: 82.4% agreement, 94.2%
+# assessment, help on 12 of 16 at 1.1% false help (0 of 16 with shuffled images).
 name: supervisor_help_change
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
