@@ -14,7 +14,7 @@
 # --data-only: build the stores and stop. About 45 min for the stores and 60-75 min per recipe on a
 # 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
 # marker in WORK/.supervisor_help/. Logs: WORK/logs/supervisor_help/. The scores land in
-# WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2 and 4, and
+# WORK/out/supervisor_help/NAME_{heldout,calib}_bB.json, for the help biases 0, 2, 4 and 8, and
 # NAME_shuffled_b0.json, held out with every sample shown another's image.
 set -euo pipefail
 main="$(cd "$(dirname "$0")/.." && pwd)"
@@ -74,7 +74,8 @@ fi
 run=$recipe${wrecks:+_wrecks}
 stage train_$run $py.train data/aug240help --out runs/$run --recipe "$main/training/$recipe.yaml" \
   --part supervisor --no-progress ${wrecks:+--wrecks data/wrecks}
-for bias in 0 2 4; do
+biases="0 2 4 8"  # 8: a precise detector's calls stay rare well past 4 (supervisor_help_change)
+for bias in $biases; do
   stage calib_${run}_b$bias $py.training.heldout runs/$run data/calib_mix --split all --help-bias $bias \
     --no-progress --json out/supervisor_help/${run}_calib_b$bias.json
   stage heldout_${run}_b$bias $py.training.heldout runs/$run data/aug240help --help-bias $bias \
@@ -85,19 +86,19 @@ stage shuffled_${run} $py.training.heldout runs/$run data/aug240help --images sh
   --json out/supervisor_help/${run}_shuffled_b0.json
 # The rule fixed before scoring (docs/training.md): the smallest bias whose calibration recall reaches
 # 95%, else the largest whose calibration false-help rate stays at or under 3%.
-python - "$run" <<'PY'
+python - "$run" $biases <<'PY'
 import json, sys
-recipe = sys.argv[1]
+recipe, biases = sys.argv[1], [int(b) for b in sys.argv[2:]]
 def scores(split, bias):
     with open(f"out/supervisor_help/{recipe}_{split}_b{bias}.json") as f:
         return json.load(f)["metrics"]["all"]
-calib = {bias: scores("calib", bias) for bias in (0, 2, 4)}
+calib = {bias: scores("calib", bias) for bias in biases}
 reaching = [b for b, m in calib.items() if m["ask_for_help_recall"] >= 0.95]
 quiet = [b for b, m in calib.items() if m["false_help_rate"] <= 0.03]
 chosen = min(reaching) if reaching else max(quiet, default=0)
 print(f"| {recipe} | split | help bias | agreement | assessment | help recall | false help |")
 print("|---|---|---|---|---|---|---|")
-for split, bias in [(s, b) for s in ("calib", "heldout") for b in (0, 2, 4)] + [("shuffled", 0)]:
+for split, bias in [(s, b) for s in ("calib", "heldout") for b in biases] + [("shuffled", 0)]:
     m = scores(split, bias)
     mark = " (chosen)" if bias == chosen and split != "shuffled" else ""
     print(f"| | {split} | {bias}{mark} | {m['instruction_agreement']:.1%} | {m['assessment_accuracy']:.1%} | "
