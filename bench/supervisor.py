@@ -95,7 +95,8 @@ def _lora_parameters(model: torch.nn.Module, lora: LoraSettings) -> int:
 def _latency(supervisor: SupervisorModel, image: np.ndarray, previous: np.ndarray, prompt: str, new_tokens: int,
              repeats: int):
     def encode():  # a tower of the change also reads the frame before
-        return encode_prompt(supervisor.processor, image, prompt, pixel_values=supervisor.frame_input(image, previous))
+        return encode_prompt(supervisor.processor, image, prompt, previous_image=previous,
+                             image_input=supervisor.image_input)
     enc = encode()
     times, encode_times = [], []
     with torch.inference_mode():

@@ -3,8 +3,8 @@
 Step i of an episode holds the observation at keyframe i and the action taken from it. The
 supervisor at step i sees the front image of step i, the task goal, the instruction given for
 step i-1's action and the heuristic description of how the robot's state changed from step i-1
-to step i (a tower with `tiny.previous_image` also reads step i-1's front image); it must say how that
-action went and give step i's instruction:
+to step i (a tower whose `tiny.image_input` is not "current" also reads step i-1's); it must say
+how that action went and give step i's instruction:
 
 - a catastrophic step (the scene is beyond recovery) -> failure, ask a human for help;
 - after a perturbation, or wherever the step records a failure reason -> failure, with the

@@ -22,21 +22,45 @@ def chat_prompt(tokenizer, prompt: str, system_prompt: str = "") -> str:
 
 
 def encode_prompt(processor, image: np.ndarray, prompt: str, system_prompt: str = "",
-                  pixel_values: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-    """Model inputs for generation: input_ids, attention_mask, pixel_values (and image_sizes); `pixel_values`
-    replaces the processor's own (a tower that reads the frame before: SupervisorModel.frame_input)."""
+                  previous_image: np.ndarray | None = None, image_input: str = "current") -> dict[str, torch.Tensor]:
+    """Model inputs for generation: input_ids, attention_mask, pixel_values (and image_sizes). A tower whose
+    `image_input` (SupervisorModel.image_input) is not "current" also reads `previous_image` (None on a first
+    step: the image stands for its own before)."""
     text = chat_prompt(processor.tokenizer, prompt, system_prompt)
-    pil = Image.fromarray(np.asarray(image, dtype=np.uint8))
-    enc = dict(processor(images=[pil], text=[text], return_tensors="pt", add_special_tokens=False))
-    if pixel_values is not None:
-        enc["pixel_values"] = pixel_values
+    enc = dict(processor(images=[_pil(image)], text=[text], return_tensors="pt", add_special_tokens=False))
+    enc["pixel_values"] = with_frames_before(processor.image_processor, enc["pixel_values"], [image],
+                                             [previous_image], image_input)
     return enc
 
 
+def processed_pixels(image_processor, images) -> torch.Tensor:
+    """(B, 3, H, W) pixel values of the images, resized and normalised by the processor."""
+    return image_processor(images=[_pil(i) for i in images], return_tensors="pt")["pixel_values"]
+
+
+def with_frames_before(image_processor, current: torch.Tensor, images, previous_images,
+                       image_input: str) -> torch.Tensor:
+    """The tower's input from the images' processed pixels `current`: those alone ("current"), the frames
+    before's channels then theirs ("stacked"), or theirs minus the frames before's ("change"); a None
+    frame before is the image itself (nothing changed yet), whose pixels are not computed again."""
+    if image_input == "current":
+        return current
+    if all(p is None for p in previous_images):
+        before = current
+    else:
+        before = processed_pixels(image_processor, [i if p is None else p
+                                                    for i, p in zip(images, previous_images, strict=True)])
+    return torch.cat([before, current], dim=1) if image_input == "stacked" else current - before
+
+
+def _pil(image: np.ndarray) -> Image.Image:
+    return Image.fromarray(np.asarray(image, dtype=np.uint8))
+
+
 def encode_example(processor, image: np.ndarray, prompt: str, target: str, system_prompt: str = "",
-                   pixel_values: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                   previous_image: np.ndarray | None = None, image_input: str = "current") -> dict[str, torch.Tensor]:
     """Inputs + labels for one training example (labels only on the reply and its end token)."""
-    enc = encode_prompt(processor, image, prompt, system_prompt, pixel_values)
+    enc = encode_prompt(processor, image, prompt, system_prompt, previous_image, image_input)
     tokenizer = processor.tokenizer
     reply = tokenizer(" " + target, add_special_tokens=False, return_tensors="pt")["input_ids"][0]
     reply = torch.cat([reply, torch.tensor([tokenizer.eos_token_id])])

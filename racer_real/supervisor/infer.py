@@ -65,8 +65,8 @@ class Supervisor:
                        previous_image: np.ndarray | None = None) -> str:
         """The raw reply text for a full prompt (`previous_image`: the step before's front image, read by a
         tower with a `tiny.image_input` other than "current"; None stands for a first step: no change)."""
-        enc = encode_prompt(self._model.processor, image, prompt, self.config.system_prompt,
-                            self._model.frame_input(image, previous_image))
+        enc = encode_prompt(self._model.processor, image, prompt, self.config.system_prompt, previous_image,
+                            self._model.image_input)
         device = next(self._model.model.parameters()).device
         enc = {k: v.to(device) for k, v in enc.items()}
         out = self._model.model.generate(**enc, max_new_tokens=max_new_tokens or self.config.train.max_new_tokens,

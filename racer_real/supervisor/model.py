@@ -12,9 +12,7 @@ import json
 import logging
 from pathlib import Path
 
-import numpy as np
 import torch
-from PIL import Image
 from transformers import (
     AutoTokenizer,
     CLIPImageProcessorPil,
@@ -30,6 +28,7 @@ from transformers import (
 )
 
 from racer_real.errors import ConfigError
+from racer_real.supervisor.encoding import processed_pixels, with_frames_before
 from racer_real.supervisor.config import LoraSettings, SupervisorConfig, TinyLlavaConfig
 
 logger = logging.getLogger(__name__)
@@ -65,22 +64,9 @@ class SupervisorModel:
     def tower_pixels(self, images, previous_images=None) -> torch.Tensor:
         """The tower's input for a batch of front images and the frames before them (None, or None for one:
         a first step, where nothing has changed yet and the image stands for its own before)."""
-        current = _processed(self.processor.image_processor, images)
-        if not self.reads_frame_before:
-            return current
-        previous_images = previous_images or [None] * len(images)
-        before = _processed(self.processor.image_processor,
-                            [i if p is None else p for i, p in zip(images, previous_images, strict=True)])
-        return torch.cat([before, current], dim=1) if self.image_input == "stacked" else current - before
-
-    def frame_input(self, image: np.ndarray, previous_image: np.ndarray | None) -> torch.Tensor | None:
-        """One step's tower input where it is not the processor's own (None for a tower of the current image)."""
-        return self.tower_pixels([image], [previous_image]) if self.reads_frame_before else None
-
-
-def _processed(image_processor, images) -> torch.Tensor:
-    return image_processor(images=[Image.fromarray(np.asarray(i, dtype=np.uint8)) for i in images],
-                           return_tensors="pt")["pixel_values"]
+        image_processor = self.processor.image_processor
+        return with_frames_before(image_processor, processed_pixels(image_processor, images), images,
+                                  previous_images or [None] * len(images), self.image_input)
 
 
 def build_tiny_llava(cfg: TinyLlavaConfig, tokenizer) -> SupervisorModel:

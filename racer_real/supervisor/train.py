@@ -104,7 +104,7 @@ def _train(config: SupervisorConfig, samples: Sequence[SupervisorSample], out_di
         chosen = _batch_samples(samples, step, settings.batch_size, settings.seed)
         shown = image_sources(chosen, same_task, step, settings.seed, settings.image_mismatch_fraction)
         batch = collate([encode_example(processor, seen.image, s.prompt, s.target, config.system_prompt,
-                                        supervisor.frame_input(seen.image, seen.previous_image))
+                                        seen.previous_image, supervisor.image_input)
                          for s, seen in zip(chosen, shown)], pad_id)
         loss = model(**batch).loss
         optimizer.zero_grad(set_to_none=True)

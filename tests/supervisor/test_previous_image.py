@@ -52,7 +52,8 @@ def test_the_tower_reads_the_frame_before_as_asked(samples, image_input, channel
     assert built.image_input == image_input and built.reads_frame_before is reads
 
     def logits(previous):
-        enc = encode_prompt(built.processor, s.image, s.prompt, pixel_values=built.frame_input(s.image, previous))
+        enc = encode_prompt(built.processor, s.image, s.prompt, previous_image=previous,
+                            image_input=built.image_input)
         assert enc["pixel_values"].shape[1] == channels
         with torch.no_grad():
             return built.model(**enc).logits
