@@ -104,7 +104,8 @@ class TrainSettings:
             raise ConfigError(f"image_mismatch_fraction must lie in [0, 1), got {self.image_mismatch_fraction}")
 
 
-VISION_TARGETS = ("directions", "gripper", "ruin")
+VISION_TARGETS = ("directions", "goal_directions", "gripper", "ruin")
+VISION_KEEP_BY = ("auto", "ruin_ranking")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -121,9 +122,13 @@ class VisionPretrainSettings:
     validation_fraction: float = 0.1  # episode families of the training samples kept out to pick the epoch
     freeze: bool = False  # keep the tower fixed while the language model trains (fine-tunes included)
     # What the head reads: "directions" and "gripper" of the next instruction, "ruin" a catastrophic step
-    # (the one thing the text cannot tell). The epoch kept reads held-out directions best, or without
-    # them tells ruined scenes from the rest best (balanced accuracy).
+    # (the one thing the text cannot tell); "goal_directions" the directions with one head per training
+    # goal (which way to go depends on what the goal names as well as on the scene).
     targets: tuple[str, ...] = ("directions", "gripper")
+    # The epoch kept: "auto" reads held-out directions best, or without them tells ruined scenes from the
+    # rest best at the head's own threshold (balanced accuracy); "ruin_ranking" ranks held-out wrecks above
+    # the other steps best (AUC), what a help bias later thresholds.
+    keep_by: str = "auto"
     seed: int = 0
 
     def __post_init__(self):
@@ -131,6 +136,12 @@ class VisionPretrainSettings:
         if not self.targets or unknown or len(set(self.targets)) != len(self.targets):
             raise ConfigError(f"vision_pretrain.targets must be distinct names from {VISION_TARGETS}, "
                               f"got {list(self.targets)}")
+        if {"directions", "goal_directions"} <= set(self.targets):
+            raise ConfigError("vision_pretrain.targets: choose one of directions and goal_directions")
+        if self.keep_by not in VISION_KEEP_BY:
+            raise ConfigError(f"vision_pretrain.keep_by must be one of {VISION_KEEP_BY}, got {self.keep_by!r}")
+        if self.keep_by == "ruin_ranking" and "ruin" not in self.targets:
+            raise ConfigError("vision_pretrain.keep_by ruin_ranking needs 'ruin' among the targets")
         if self.epochs < 0 or self.batch_size <= 0 or self.lr <= 0 or self.weight_decay < 0:
             raise ConfigError("vision_pretrain: epochs must be >= 0, batch_size and lr > 0, weight_decay >= 0")
         if not 0 <= self.validation_fraction < 1:

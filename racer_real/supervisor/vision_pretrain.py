@@ -74,7 +74,8 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         raise ConfigError(f"vision pre-training reads one feature layer; the model selects {layer!r}")
     drop_cls = config.vision_feature_select_strategy == "default"
     tower = vision_tower(supervisor.model)
-    parts = _head_parts(settings.targets)
+    goals = sorted({s.goal for s in train}) if "goal_directions" in settings.targets else []
+    parts = _head_parts(settings.targets, len(goals))
     head = torch.nn.Linear(config.vision_config.hidden_size, max(part.stop for part in parts.values()))
     generator = torch.Generator().manual_seed(settings.seed)
     torch.nn.init.normal_(head.weight, std=0.02, generator=generator)
@@ -88,8 +89,8 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         hidden = tower(values, output_hidden_states=True).hidden_states[layer]
         return head((hidden[:, 1:] if drop_cls else hidden).mean(dim=1))
 
-    train_labels = _labels(train)  # read once: the regexes would otherwise run every epoch
-    val_labels = _labels(val) if val else None
+    train_labels = _labels(train, goals)  # read once: the regexes would otherwise run every epoch
+    val_labels = _labels(val, goals) if val else None
     if "ruin" in parts and not train_labels.ruin.any():
         raise ConfigError("vision_pretrain.targets has 'ruin' but the training families hold no catastrophic "
                           "step: merge an ask-for-help augmentation into the store (docs/augment_annotate.md)")
@@ -114,7 +115,7 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
             with torch.no_grad():
                 record.update(_evaluate(logits, val, val_labels, parts, settings.batch_size))
         history.append(record)
-        score = _score(record, epoch)
+        score = _score(record, epoch, settings.keep_by)
         if score > best_score:
             best_epoch, best_score = epoch, score
             best_state = {k: v.detach().clone() for k, v in tower.state_dict().items()}
@@ -140,8 +141,9 @@ def _images(samples: Sequence[SupervisorSample], targets: Sequence[str]) -> list
     return named + list(ruined.values())
 
 
-def _head_parts(targets: Sequence[str]) -> dict[str, slice]:
-    widths = {"directions": len(DIRECTION_NAMES), "gripper": len(GRIPPER_CLASSES), "ruin": 1}
+def _head_parts(targets: Sequence[str], n_goals: int = 0) -> dict[str, slice]:
+    widths = {"directions": len(DIRECTION_NAMES), "goal_directions": n_goals * len(DIRECTION_NAMES),
+              "gripper": len(GRIPPER_CLASSES), "ruin": 1}
     parts, start = {}, 0
     for name in targets:
         parts[name] = slice(start, start + widths[name])
@@ -154,18 +156,21 @@ class _Labels:
     directions: torch.Tensor  # (N, directions) multi-hot; zeros on a ruined step
     gripper: torch.Tensor  # (N,) class index into GRIPPER_CLASSES
     ruin: torch.Tensor  # (N,) 1.0 on a catastrophic step
+    goal: torch.Tensor  # (N,) index of the goal's direction head; -1 for a goal no training sample has
 
     def pick(self, index) -> _Labels:
-        return _Labels(self.directions[index], self.gripper[index], self.ruin[index])
+        return _Labels(self.directions[index], self.gripper[index], self.ruin[index], self.goal[index])
 
 
-def _labels(samples: Sequence[SupervisorSample]) -> _Labels:
+def _labels(samples: Sequence[SupervisorSample], goals: Sequence[str] = ()) -> _Labels:
     """Directions (multi-hot) and gripper class, read from the next instruction as the agreement score reads
-    them, and whether the step is catastrophic."""
+    them, whether the step is catastrophic, and which of `goals` it pursues."""
     read = [read_instruction(s.next_instruction) for s in samples]
     directions = torch.tensor([[d in r.directions for d in DIRECTION_NAMES] for r in read], dtype=torch.float32)
+    index = {goal: i for i, goal in enumerate(goals)}
     return _Labels(directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read]),
-                   torch.tensor([float(s.ask_for_help) for s in samples]))
+                   torch.tensor([float(s.ask_for_help) for s in samples]),
+                   torch.tensor([index.get(s.goal, -1) for s in samples]))
 
 
 def _batches(labels: _Labels, batch_size: int, balanced: bool, seed: int, epoch: int) -> Iterator[np.ndarray]:
@@ -185,12 +190,25 @@ def _batches(labels: _Labels, batch_size: int, balanced: bool, seed: int, epoch:
         yield np.concatenate([part, rng.choice(ruined, size=len(part))])
 
 
+def _direction_logits(logits: torch.Tensor, labels: _Labels,
+                      parts: dict[str, slice]) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """The direction logits and labels of the named steps that have a head: the shared one, or their goal's."""
+    keep = labels.ruin == 0
+    if "directions" in parts:
+        return logits[keep][:, parts["directions"]], labels.directions[keep]
+    if "goal_directions" not in parts:
+        return None
+    keep = keep & (labels.goal >= 0)
+    blocks = logits[keep][:, parts["goal_directions"]].reshape(int(keep.sum()), -1, len(DIRECTION_NAMES))
+    return blocks[torch.arange(len(blocks)), labels.goal[keep]], labels.directions[keep]
+
+
 def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice]) -> torch.Tensor:
     named = labels.ruin == 0
     loss = logits.new_zeros(())
-    if "directions" in parts and named.any():
-        loss = loss + torch.nn.functional.binary_cross_entropy_with_logits(
-            logits[named][:, parts["directions"]], labels.directions[named])
+    directions = _direction_logits(logits, labels, parts)
+    if directions is not None and len(directions[1]):
+        loss = loss + torch.nn.functional.binary_cross_entropy_with_logits(*directions)
     if "gripper" in parts and named.any():
         loss = loss + torch.nn.functional.cross_entropy(logits[named][:, parts["gripper"]], labels.gripper[named])
     if "ruin" in parts:
@@ -201,38 +219,53 @@ def _loss(logits: torch.Tensor, labels: _Labels, parts: dict[str, slice]) -> tor
 
 def _evaluate(logits, val: list[SupervisorSample], labels: _Labels, parts: dict[str, slice],
               batch_size: int) -> dict:
-    """Held-out loss, exact direction-set and gripper accuracy on the named steps, ruin recall and false alarms."""
-    loss, directions_right, gripper_right, ruin_caught, ruin_false = 0.0, 0, 0, 0, 0
+    """Held-out loss, exact direction-set and gripper accuracy on the named steps, ruin recall, false alarms
+    and ranking (AUC)."""
+    loss, directions_right, directions_seen, gripper_right, ruin_caught, ruin_false = 0.0, 0, 0, 0, 0, 0
+    ruin_scores = []
     for start in range(0, len(val), batch_size):
         out = logits(val[start:start + batch_size])
         want = labels.pick(slice(start, start + batch_size))
         loss += float(_loss(out, want, parts)) * len(out)
         named = want.ruin == 0
-        if "directions" in parts:
-            said = (out[named][:, parts["directions"]] > 0).float()
-            directions_right += int((said == want.directions[named]).all(dim=1).sum())
+        directions = _direction_logits(out, want, parts)
+        if directions is not None:
+            directions_right += int(((directions[0] > 0).float() == directions[1]).all(dim=1).sum())
+            directions_seen += len(directions[1])
         if "gripper" in parts:
             gripper_right += int((out[named][:, parts["gripper"]].argmax(dim=1) == want.gripper[named]).sum())
         if "ruin" in parts:
-            called = out[:, parts["ruin"]].squeeze(1) > 0
+            ruin_scores.append(out[:, parts["ruin"]].squeeze(1))
+            called = ruin_scores[-1] > 0
             ruin_caught += int((called & ~named).sum())
             ruin_false += int((called & named).sum())
     n_named, n_ruined = int((labels.ruin == 0).sum()), int(labels.ruin.sum())
     record = {"val_loss": loss / len(val)}
-    if "directions" in parts:
-        record["val_directions"] = directions_right / max(n_named, 1)
+    if "directions" in parts or "goal_directions" in parts:
+        record["val_directions"] = directions_right / max(directions_seen, 1)
     if "gripper" in parts:
         record["val_gripper"] = gripper_right / max(n_named, 1)
     if "ruin" in parts:
         record["val_ruin_false"] = ruin_false / max(n_named, 1)
         if n_ruined:
             record["val_ruin_recall"] = ruin_caught / n_ruined
+        if n_ruined and n_named:
+            record["val_ruin_auc"] = _auc(torch.cat(ruin_scores).numpy(), labels.ruin.numpy() > 0)
     return record
 
 
-def _score(record: dict, epoch: int) -> float:
-    """How well an epoch reads held-out families: directions when it reads them, else ruined scenes told
-    apart (balanced accuracy); without validation the last epoch wins."""
+def _auc(scores: np.ndarray, positive: np.ndarray) -> float:
+    """The chance that a positive scores above a negative (ties count half)."""
+    above = scores[positive][:, None] - scores[~positive][None, :]
+    return float((above > 0).mean() + 0.5 * (above == 0).mean())
+
+
+def _score(record: dict, epoch: int, keep_by: str = "auto") -> float:
+    """How well an epoch reads held-out families: as `keep_by` "ruin_ranking" how well it ranks their wrecks
+    (when they hold one); else directions when it reads them, else ruined scenes told apart (balanced
+    accuracy); without validation the last epoch wins."""
+    if keep_by == "ruin_ranking" and "val_ruin_auc" in record:
+        return record["val_ruin_auc"]
     if "val_directions" in record:
         return record["val_directions"]
     if "val_ruin_false" in record:

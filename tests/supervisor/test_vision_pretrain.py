@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -13,7 +14,8 @@ from racer_real.supervisor.data import corpus, samples_from_episodes
 from racer_real.supervisor.model import build_tiny_llava, load_pretrained
 from racer_real.supervisor.tokenizer import train_tokenizer
 from racer_real.supervisor.train import VISION_FILE
-from racer_real.supervisor.vision_pretrain import _score, _split_families, pretrain_vision_tower, vision_tower
+from racer_real.supervisor.vision_pretrain import (_auc, _score, _split_families, pretrain_vision_tower,
+                                                   vision_tower)
 
 SMALL = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
                         text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
@@ -91,12 +93,37 @@ def test_ruin_scores_pick_the_epoch(samples):
     settings = VisionPretrainSettings(epochs=3, batch_size=4, lr=3e-3, validation_fraction=0.34, targets=("ruin",))
     history = pretrain_vision_tower(built, shown, settings, progress=False).history
     assert history[-1]["val_ruin_recall"] == 1.0 and history[-1]["val_ruin_false"] == 0.0
+    assert history[-1]["val_ruin_auc"] == 1.0
     assert all("val_directions" not in h and "val_gripper" not in h for h in history)
 
     assert _score({"val_directions": 0.4, "val_ruin_recall": 1.0, "val_ruin_false": 0.0}, epoch=1) == 0.4
     assert _score({"val_ruin_recall": 0.6, "val_ruin_false": 0.2}, epoch=1) == pytest.approx(0.7)
     assert _score({"val_ruin_false": 0.1}, epoch=1) == pytest.approx(0.45)  # no wreck held out: recall counts 0
     assert _score({"train_loss": 0.3}, epoch=5) == 5.0
+    ranked = {"val_ruin_recall": 0.5, "val_ruin_false": 0.0, "val_ruin_auc": 0.9}
+    assert _score(ranked, epoch=1, keep_by="ruin_ranking") == 0.9 and _score(ranked, epoch=1) == 0.75
+    assert _score({"val_ruin_false": 0.1}, epoch=1, keep_by="ruin_ranking") == pytest.approx(0.45)  # no wreck
+    assert _auc(np.array([3.0, 1.0, 2.0, 2.0]), np.array([True, False, True, False])) == pytest.approx(0.875)
+    with pytest.raises(ConfigError, match="ruin_ranking"):
+        VisionPretrainSettings(epochs=3, targets=("directions",), keep_by="ruin_ranking")
+    with pytest.raises(ConfigError, match="keep_by"):
+        VisionPretrainSettings(epochs=3, keep_by="best")
+
+
+@pytest.mark.parametrize("target, learned", [("goal_directions", True), ("directions", False)])
+def test_goal_directions_read_what_the_goal_names(samples, target, learned):
+    """The same scenes, where one goal goes left and the other right: only a head per goal can tell them
+    apart (held-out families included); two heads at once are refused."""
+    told = [dataclasses.replace(s, goal=goal, next_instruction=f"Move {side} a little.")
+            for s in samples if not s.ask_for_help for goal, side in (("go to the left", "left"),
+                                                                       ("go to the right", "right"))]
+    torch.manual_seed(0)
+    built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
+    settings = VisionPretrainSettings(epochs=4, batch_size=8, lr=3e-3, validation_fraction=0.34, targets=(target,))
+    best = max(h["val_directions"] for h in pretrain_vision_tower(built, told, settings, progress=False).history)
+    assert (best == 1.0) if learned else (best <= 0.5 + 1e-9)
+    with pytest.raises(ConfigError, match="one of directions and goal_directions"):
+        VisionPretrainSettings(epochs=3, targets=("directions", "goal_directions"))
 
 
 def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
