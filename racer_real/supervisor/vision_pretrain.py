@@ -199,7 +199,8 @@ def _direction_logits(logits: torch.Tensor, labels: _Labels,
     if "goal_directions" not in parts:
         return None
     keep = keep & (labels.goal >= 0)
-    blocks = logits[keep][:, parts["goal_directions"]].reshape(int(keep.sum()), -1, len(DIRECTION_NAMES))
+    part = parts["goal_directions"]
+    blocks = logits[keep][:, part].reshape(-1, (part.stop - part.start) // len(DIRECTION_NAMES), len(DIRECTION_NAMES))
     return blocks[torch.arange(len(blocks)), labels.goal[keep]], labels.directions[keep]
 
 

@@ -14,8 +14,8 @@ from racer_real.supervisor.data import corpus, samples_from_episodes
 from racer_real.supervisor.model import build_tiny_llava, load_pretrained
 from racer_real.supervisor.tokenizer import train_tokenizer
 from racer_real.supervisor.train import VISION_FILE
-from racer_real.supervisor.vision_pretrain import (_auc, _score, _split_families, pretrain_vision_tower,
-                                                   vision_tower)
+from racer_real.supervisor.vision_pretrain import (_auc, _head_parts, _labels, _loss, _score, _split_families,
+                                                   pretrain_vision_tower, vision_tower)
 
 SMALL = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
                         text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
@@ -122,6 +122,12 @@ def test_goal_directions_read_what_the_goal_names(samples, target, learned):
     settings = VisionPretrainSettings(epochs=4, batch_size=8, lr=3e-3, validation_fraction=0.34, targets=(target,))
     best = max(h["val_directions"] for h in pretrain_vision_tower(built, told, settings, progress=False).history)
     assert (best == 1.0) if learned else (best <= 0.5 + 1e-9)
+    # A batch with no step for a direction head (a wreck, a goal no training step has) adds no loss.
+    none = [dataclasses.replace(told[0], goal="go nowhere"), [s for s in samples if s.ask_for_help][0]]
+    parts = _head_parts((target, "ruin"), n_goals=2)
+    labels = _labels(none, goals=("go to the left", "go to the right"))
+    loss = _loss(torch.zeros(2, parts["ruin"].stop), labels, parts)
+    assert float(loss) == pytest.approx(2 * 0.6931 if target == "directions" else 0.6931, abs=1e-3)
     with pytest.raises(ConfigError, match="one of directions and goal_directions"):
         VisionPretrainSettings(epochs=3, targets=("directions", "goal_directions"))
 
