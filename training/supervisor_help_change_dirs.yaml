@@ -6,6 +6,9 @@
 # or, with the stores built:
 #   python -m racer_real.train data/aug240help --out runs/supervisor_help_change_dirs \
 #       --recipe training/supervisor_help_change_dirs.yaml --part supervisor
+# Measured (docs/training.md): 43 min on the 2-core VM; the stage kept epoch 1 (held-out families' wrecks at
+# AUC 0.986); calibration 21 of 28 at the rule's bias 8 (supervisor_help_change: 17); held out (910) at 8: 80.8%
+# agreement, 92.7% assessment, help on 12 of 16 at 1.7% false help (0 of 16 with shuffled images).
 name: supervisor_help_change_dirs
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml

@@ -4,9 +4,11 @@ Trained jointly from random weights, the tiny supervisor learned to answer from 
 its image (shuffled images changed none of its replies, docs/training.md). Here the tower learns
 first, with a linear head on the mean of the patch features the language model will read, to
 predict the next instruction's directions (multi-label) and gripper action (open / close / none),
-and, as asked (`targets`), whether the scene is beyond recovery, the one thing the text cannot tell.
-The epoch kept is the one that reads held-out episode families best: on the training families
-alone the tower memorises scenes, which the validation families expose.
+and, as asked (`targets`), whether the scene is beyond recovery, the one thing the text cannot tell;
+the directions can instead have one head per training goal (`goal_directions`: which way to go
+depends on what the goal names). The epoch kept is the one that reads held-out episode families best
+(`keep_by`): on the training families alone the tower memorises scenes, which the validation families
+expose.
 """
 
 from __future__ import annotations
