@@ -9,7 +9,7 @@
 #
 # --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
 # --wrecks: also build data/wrecks (120 demos of new scenes, two ask-for-help augmentations of them,
-# 38 min on the 2-core VM) and train with `--wrecks data/wrecks` into WORK/runs/NAME_wrecks (a recipe
+# 20-38 min on a 2-core VM) and train with `--wrecks data/wrecks` into WORK/runs/NAME_wrecks (a recipe
 # with a vision stage on ruin: its tower also learns those wrecks, the language model does not see them);
 # --data-only: build the stores and stop. About 45 min for the stores and 60-75 min per recipe on a
 # 2-core VM. Interrupted, run it again: augment and train resume, finished stages are skipped by their
