@@ -3,6 +3,9 @@
 # the wrecks the calls at the head's own threshold say more about how many it sees than how well it tells them.
 # Without --wrecks it keeps supervisor_help_change's epoch 1 with the same weights (docs/training.md).
 #   bash tools/supervisor_help.sh --recipe supervisor_help_change_ranked --wrecks
+# Measured (docs/training.md): 44 min on the 2-core VM; calibration 22 of 28 wrecks at 2.5% false help (bias 4,
+# the rule's; supervisor_help_change 17 of 28); held out (910): 84.6% agreement, 93.7% assessment, help on 12
+# of 16 at 1.1%; a second seed (train and stage seed 1) 79.9% / 91.1% / 13 of 16 at 2.3% (its rule's bias 8).
 name: supervisor_help_change_ranked
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
