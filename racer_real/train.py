@@ -28,6 +28,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="another store (new scenes) whose catastrophic steps the supervisor's vision tower also "
                              "learns to tell apart, in a recipe with a vision stage on ruin "
                              "(training/supervisor_help_ruin.yaml); the language model never sees them")
+    parser.add_argument("--first-steps", type=Path, metavar="STORE",
+                        help="another store (new scenes, annotated) whose first steps join the supervisor's training "
+                             "samples: more scenes per goal, to learn where the goal's object lies "
+                             "(training/supervisor_help_first_look.yaml)")
     add_common_args(parser, station=False)
     return parser
 
@@ -36,7 +40,8 @@ def _run(args) -> dict:
     from racer_real.training.pipeline import pretrain
 
     return summarise(pretrain(recipe_from_args(args), args.store, args.out, stop_after=args.stop_after,
-                              progress=not args.no_progress, part=args.part, wrecks=args.wrecks), args.part)
+                              progress=not args.no_progress, part=args.part, wrecks=args.wrecks,
+                              first_steps=args.first_steps), args.part)
 
 
 def main(argv=None) -> int:

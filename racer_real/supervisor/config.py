@@ -10,7 +10,7 @@ from racer_real.errors import ConfigError, closest_names
 
 ARCHITECTURES = ("tiny_llava", "llava_next")
 VARIANTS = ("rich", "simple", "rich_no_failure_analysis")
-IMAGE_INPUTS = ("current", "stacked", "change")
+IMAGE_INPUTS = ("current", "stacked", "change", "scene_then_change")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -30,7 +30,9 @@ class TinyLlavaConfig:
     vocab_size: int = 1024  # target size for the byte-level BPE; a small corpus yields fewer tokens
     # What the tower reads (IMAGE_INPUTS): the front image; or also the step before's, "stacked" on it as 3
     # more channels; or only the "change" from it (current minus before): a wreck is a change (a can that
-    # stood now lies), which one image of a scene never seen did not show a tower trained from scratch.
+    # stood now lies), which one image of a scene never seen did not show a tower trained from scratch; or
+    # "scene_then_change": the change, but on a first step (no step before) the image itself, where the
+    # side of the goal's object is to be read (a zero change shows nothing).
     image_input: str = "current"
 
     def __post_init__(self):
@@ -104,8 +106,9 @@ class TrainSettings:
             raise ConfigError(f"image_mismatch_fraction must lie in [0, 1), got {self.image_mismatch_fraction}")
 
 
-VISION_TARGETS = ("directions", "goal_directions", "gripper", "ruin")
-VISION_KEEP_BY = ("auto", "ruin_ranking")
+VISION_TARGETS = ("directions", "goal_directions", "first_directions", "gripper", "ruin")
+DIRECTION_TARGETS = ("directions", "goal_directions", "first_directions")  # one head kind at most
+VISION_KEEP_BY = ("auto", "ruin_ranking", "ruin_ranking_and_directions")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -123,11 +126,13 @@ class VisionPretrainSettings:
     freeze: bool = False  # keep the tower fixed while the language model trains (fine-tunes included)
     # What the head reads: "directions" and "gripper" of the next instruction, "ruin" a catastrophic step
     # (the one thing the text cannot tell); "goal_directions" the directions with one head per training
-    # goal (which way to go depends on what the goal names as well as on the scene).
+    # goal (which way to go depends on what the goal names as well as on the scene); "first_directions"
+    # those heads on first steps alone (where the goal's object lies: nothing has happened yet).
     targets: tuple[str, ...] = ("directions", "gripper")
     # The epoch kept: "auto" reads held-out directions best, or without them tells ruined scenes from the
     # rest best at the head's own threshold (balanced accuracy); "ruin_ranking" ranks held-out wrecks above
-    # the other steps best (AUC), what a help bias later thresholds.
+    # the other steps best (AUC), what a help bias later thresholds; "ruin_ranking_and_directions" the mean of
+    # that AUC and the held-out directions (a tower that must do both, as first_directions beside ruin).
     keep_by: str = "auto"
     seed: int = 0
 
@@ -136,12 +141,15 @@ class VisionPretrainSettings:
         if not self.targets or unknown or len(set(self.targets)) != len(self.targets):
             raise ConfigError(f"vision_pretrain.targets must be distinct names from {VISION_TARGETS}, "
                               f"got {list(self.targets)}")
-        if {"directions", "goal_directions"} <= set(self.targets):
-            raise ConfigError("vision_pretrain.targets: choose one of directions and goal_directions")
+        if len(set(self.targets) & set(DIRECTION_TARGETS)) > 1:
+            raise ConfigError(f"vision_pretrain.targets: choose one of {', '.join(DIRECTION_TARGETS)}")
         if self.keep_by not in VISION_KEEP_BY:
             raise ConfigError(f"vision_pretrain.keep_by must be one of {VISION_KEEP_BY}, got {self.keep_by!r}")
-        if self.keep_by == "ruin_ranking" and "ruin" not in self.targets:
-            raise ConfigError("vision_pretrain.keep_by ruin_ranking needs 'ruin' among the targets")
+        if self.keep_by.startswith("ruin_ranking") and "ruin" not in self.targets:
+            raise ConfigError(f"vision_pretrain.keep_by {self.keep_by} needs 'ruin' among the targets")
+        if self.keep_by == "ruin_ranking_and_directions" and not set(self.targets) & set(DIRECTION_TARGETS):
+            raise ConfigError("vision_pretrain.keep_by ruin_ranking_and_directions needs one of "
+                              f"{', '.join(DIRECTION_TARGETS)} among the targets")
         if self.epochs < 0 or self.batch_size <= 0 or self.lr <= 0 or self.weight_decay < 0:
             raise ConfigError("vision_pretrain: epochs must be >= 0, batch_size and lr > 0, weight_decay >= 0")
         if not 0 <= self.validation_fraction < 1:
@@ -172,6 +180,9 @@ class SupervisorConfig:
         if self.vision_pretrain.epochs and self.pretrained_dir:
             raise ConfigError("vision_pretrain is for a tower trained from scratch; a pretrained_dir model brings "
                               "its own: set vision_pretrain.epochs to 0")
+        if "first_directions" in self.vision_pretrain.targets and self.tiny.image_input == "change":
+            raise ConfigError("vision_pretrain.targets first_directions reads first steps, whose change is zero: "
+                              "set tiny.image_input to scene_then_change (or current, stacked)")
         if self.torch_dtype not in ("float32", "bfloat16", "float16"):
             raise ConfigError(f"torch_dtype must be float32, bfloat16 or float16, got {self.torch_dtype!r}")
 

@@ -42,7 +42,8 @@ def with_frames_before(image_processor, current: torch.Tensor, images, previous_
                        image_input: str) -> torch.Tensor:
     """The tower's input from the images' processed pixels `current`: those alone ("current"), the frames
     before's channels then theirs ("stacked"), or theirs minus the frames before's ("change"); a None
-    frame before is the image itself (nothing changed yet), whose pixels are not computed again."""
+    frame before is the image itself (nothing changed yet), whose pixels are not computed again. For
+    "scene_then_change" a first step (a None frame before) shows its image itself instead of no change."""
     if image_input == "current":
         return current
     if all(p is None for p in previous_images):
@@ -50,7 +51,13 @@ def with_frames_before(image_processor, current: torch.Tensor, images, previous_
     else:
         before = processed_pixels(image_processor, [i if p is None else p
                                                     for i, p in zip(images, previous_images, strict=True)])
-    return torch.cat([before, current], dim=1) if image_input == "stacked" else current - before
+    if image_input == "stacked":
+        return torch.cat([before, current], dim=1)
+    change = current - before
+    if image_input == "scene_then_change":
+        first = torch.tensor([p is None for p in previous_images])
+        change[first] = current[first]
+    return change
 
 
 def _pil(image: np.ndarray) -> Image.Image:

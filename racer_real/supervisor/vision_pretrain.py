@@ -6,7 +6,8 @@ first, with a linear head on the mean of the patch features the language model w
 predict the next instruction's directions (multi-label) and gripper action (open / close / none),
 and, as asked (`targets`), whether the scene is beyond recovery, the one thing the text cannot tell;
 the directions can instead have one head per training goal (`goal_directions`: which way to go
-depends on what the goal names). The epoch kept is the one that reads held-out episode families best
+depends on what the goal names), or those heads on first steps alone (`first_directions`: where the goal's
+object lies, read before anything has happened). The epoch kept is the one that reads held-out episode families best
 (`keep_by`): on the training families alone the tower memorises scenes, which the validation families
 expose.
 """
@@ -76,7 +77,7 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         raise ConfigError(f"vision pre-training reads one feature layer; the model selects {layer!r}")
     drop_cls = config.vision_feature_select_strategy == "default"
     tower = vision_tower(supervisor.model)
-    goals = sorted({s.goal for s in train}) if "goal_directions" in settings.targets else []
+    goals = sorted({s.goal for s in train}) if _goal_head(settings.targets) else []
     parts = _head_parts(settings.targets, len(goals))
     head = torch.nn.Linear(config.vision_config.hidden_size, max(part.stop for part in parts.values()))
     generator = torch.Generator().manual_seed(settings.seed)
@@ -106,9 +107,10 @@ def pretrain_vision_tower(supervisor: SupervisorModel, samples: Sequence[Supervi
         total, seen = 0.0, 0
         for picked in _batches(train_labels, settings.batch_size, "ruin" in parts, settings.seed, epoch):
             loss = _loss(logits([train[i] for i in picked]), train_labels.pick(picked), parts)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
+            if loss.requires_grad:  # else nothing to learn here (first_directions, and no first step in it)
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                optimizer.step()
             total += float(loss.detach()) * len(picked)
             seen += len(picked)
         record = {"epoch": epoch, "train_loss": total / seen}
@@ -145,7 +147,7 @@ def _images(samples: Sequence[SupervisorSample], targets: Sequence[str]) -> list
 
 def _head_parts(targets: Sequence[str], n_goals: int = 0) -> dict[str, slice]:
     widths = {"directions": len(DIRECTION_NAMES), "goal_directions": n_goals * len(DIRECTION_NAMES),
-              "gripper": len(GRIPPER_CLASSES), "ruin": 1}
+              "first_directions": n_goals * len(DIRECTION_NAMES), "gripper": len(GRIPPER_CLASSES), "ruin": 1}
     parts, start = {}, 0
     for name in targets:
         parts[name] = slice(start, start + widths[name])
@@ -159,9 +161,11 @@ class _Labels:
     gripper: torch.Tensor  # (N,) class index into GRIPPER_CLASSES
     ruin: torch.Tensor  # (N,) 1.0 on a catastrophic step
     goal: torch.Tensor  # (N,) index of the goal's direction head; -1 for a goal no training sample has
+    first: torch.Tensor  # (N,) True on an episode's first step
 
     def pick(self, index) -> _Labels:
-        return _Labels(self.directions[index], self.gripper[index], self.ruin[index], self.goal[index])
+        return _Labels(self.directions[index], self.gripper[index], self.ruin[index], self.goal[index],
+                       self.first[index])
 
 
 def _labels(samples: Sequence[SupervisorSample], goals: Sequence[str] = ()) -> _Labels:
@@ -172,7 +176,13 @@ def _labels(samples: Sequence[SupervisorSample], goals: Sequence[str] = ()) -> _
     index = {goal: i for i, goal in enumerate(goals)}
     return _Labels(directions, torch.tensor([GRIPPER_CLASSES.index(r.gripper) for r in read]),
                    torch.tensor([float(s.ask_for_help) for s in samples]),
-                   torch.tensor([index.get(s.goal, -1) for s in samples]))
+                   torch.tensor([index.get(s.goal, -1) for s in samples]),
+                   torch.tensor([s.step_index == 0 for s in samples]))
+
+
+def _goal_head(targets) -> str | None:
+    """The direction target with one head per goal, if any."""
+    return next((t for t in ("goal_directions", "first_directions") if t in targets), None)
 
 
 def _batches(labels: _Labels, batch_size: int, balanced: bool, seed: int, epoch: int) -> Iterator[np.ndarray]:
@@ -194,14 +204,16 @@ def _batches(labels: _Labels, batch_size: int, balanced: bool, seed: int, epoch:
 
 def _direction_logits(logits: torch.Tensor, labels: _Labels,
                       parts: dict[str, slice]) -> tuple[torch.Tensor, torch.Tensor] | None:
-    """The direction logits and labels of the named steps that have a head: the shared one, or their goal's."""
+    """The direction logits and labels of the named steps that have a head: the shared one, or their goal's
+    (on first steps alone for "first_directions")."""
     keep = labels.ruin == 0
     if "directions" in parts:
         return logits[keep][:, parts["directions"]], labels.directions[keep]
-    if "goal_directions" not in parts:
+    target = _goal_head(parts)
+    if target is None:
         return None
-    keep = keep & (labels.goal >= 0)
-    part = parts["goal_directions"]
+    keep = keep & (labels.goal >= 0) & (labels.first if target == "first_directions" else True)
+    part = parts[target]
     blocks = logits[keep][:, part].reshape(-1, (part.stop - part.start) // len(DIRECTION_NAMES), len(DIRECTION_NAMES))
     return blocks[torch.arange(len(blocks)), labels.goal[keep]], labels.directions[keep]
 
@@ -244,7 +256,7 @@ def _evaluate(logits, val: list[SupervisorSample], labels: _Labels, parts: dict[
             ruin_false += int((called & named).sum())
     n_named, n_ruined = int((labels.ruin == 0).sum()), int(labels.ruin.sum())
     record = {"val_loss": loss / len(val)}
-    if "directions" in parts or "goal_directions" in parts:
+    if "directions" in parts or _goal_head(parts):
         record["val_directions"] = directions_right / max(directions_seen, 1)
     if "gripper" in parts:
         record["val_gripper"] = gripper_right / max(n_named, 1)
@@ -266,8 +278,11 @@ def _auc(scores: np.ndarray, positive: np.ndarray) -> float:
 def _score(record: dict, epoch: int, keep_by: str = "auto") -> float:
     """How well an epoch reads held-out families: as `keep_by` "ruin_ranking" how well it ranks their wrecks
     (when they hold one); else directions when it reads them, else ruined scenes told apart (balanced
-    accuracy); without validation the last epoch wins."""
-    if keep_by == "ruin_ranking" and "val_ruin_auc" in record:
+    accuracy), or as "ruin_ranking_and_directions" the mean of that ranking and the directions; without
+    validation the last epoch wins."""
+    if keep_by == "ruin_ranking_and_directions" and "val_ruin_auc" in record and "val_directions" in record:
+        return (record["val_ruin_auc"] + record["val_directions"]) / 2
+    if keep_by.startswith("ruin_ranking") and "val_ruin_auc" in record:
         return record["val_ruin_auc"]
     if "val_directions" in record:
         return record["val_directions"]

@@ -184,23 +184,40 @@ def _released(step: ImitatedStep, sample):
 
 
 def wreck_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
-    """The catastrophic steps of another store (`train --wrecks`), for the vision tower's ruin stage only.
-    Stores number their episodes alike, so ids and families get the store's name in front; a scene of
-    the validation split (same task and seed; recordings without a seed cannot be told apart) would
-    leak what is held out and is refused."""
-    held = {(e.task, e.info.seed) for e in split.validation if e.info.seed is not None}
-    episodes = _recipe_episodes(store_path, recipe)
-    leaked = sorted({e.episode_id for e in episodes if (e.task, e.info.seed) in held})
-    if leaked:
-        raise DatasetError(f"{store_path}: {len(leaked)} episodes (e.g. {leaked[0]}) show scenes of the held-out "
-                           "split; record the wreck store's demos with another --seed")
-    tag = f"{Path(store_path).name}:"
-    samples = [dataclasses.replace(s, episode_id=tag + s.episode_id, family=tag + s.family)
-               for s in supervisor_samples(episodes, recipe, catastrophic_only=True)]
+    """The catastrophic steps of another store (`train --wrecks`), for the vision tower's ruin stage only."""
+    samples = _other_store_samples(store_path, split, recipe, "--wrecks", catastrophic_only=True)
     if not samples:
         raise DatasetError(f"{store_path} holds no catastrophic step of tasks {list(recipe.tasks) or 'any'}: augment "
                            "demos with --config augmentation/ask_for_help.yaml (docs/augment_annotate.md)")
     return samples
+
+
+def first_step_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
+    """The first steps of another store's episodes (`train --first-steps`): more scenes per goal for the
+    supervisor (its language model and a vision stage on first_directions) to learn where the goal's object
+    lies; an augmented store's families all start from their demo's one scene."""
+    samples = [s for s in _other_store_samples(store_path, split, recipe, "--first-steps")
+               if s.step_index == 0 and not s.ask_for_help]
+    if not samples:
+        raise DatasetError(f"{store_path} holds no annotated first step of tasks {list(recipe.tasks) or 'any'}: "
+                           "run `python -m racer_real.annotate` on it")
+    return samples
+
+
+def _other_store_samples(store_path: str | Path, split: Split, recipe: Recipe, flag: str,
+                         catastrophic_only: bool = False) -> list:
+    """Supervisor samples of another store. Stores number their episodes alike, so ids and families get the
+    store's name in front; a scene of the validation split (same task and seed; recordings without a seed
+    cannot be told apart) would leak what is held out and is refused."""
+    held = {(e.task, e.info.seed) for e in split.validation if e.info.seed is not None}
+    episodes = _recipe_episodes(store_path, recipe)
+    leaked = sorted({e.episode_id for e in episodes if (e.task, e.info.seed) in held})
+    if leaked:
+        raise DatasetError(f"{store_path} ({flag}): {len(leaked)} episodes (e.g. {leaked[0]}) show scenes of the "
+                           "held-out split; record its demos with another --seed")
+    tag = f"{Path(store_path).name}:"
+    return [dataclasses.replace(s, episode_id=tag + s.episode_id, family=tag + s.family)
+            for s in supervisor_samples(episodes, recipe, catastrophic_only=catastrophic_only)]
 
 
 def repeat_help(samples: list, times: int) -> list:

@@ -35,10 +35,10 @@ from racer_real.actor.train import train_actor
 from racer_real.config import atomic_write_text, load_yaml_file, to_plain
 from racer_real.errors import ConfigError, DatasetError
 from racer_real.training.checkpoint import RacerCheckpoint
-from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, imitated_steps, load_split,
-                                     repeat_corrections, repeat_far_targets, repeat_help, repeat_store_steps,
-                                     scene_object_names, stage_two_samples, stage_two_steps, supervisor_samples,
-                                     training_steps, vary_wordings, wreck_samples)
+from racer_real.training.data import (ImitatedStep, Split, actor_samples, balance_tasks, first_step_samples,
+                                     imitated_steps, load_split, repeat_corrections, repeat_far_targets, repeat_help,
+                                     repeat_store_steps, scene_object_names, stage_two_samples, stage_two_steps,
+                                     supervisor_samples, training_steps, vary_wordings, wreck_samples)
 from racer_real.training.recipe import Recipe
 from racer_real.training.threads import torch_threads
 from racer_real.training.validate import validate_actor, validate_policy, validate_supervisor
@@ -117,14 +117,16 @@ PARTS = ("both", "actor", "supervisor")
 
 
 def pretrain(recipe: Recipe, store: str | Path, out_dir: str | Path, *, stop_after: int | None = None,
-             progress: bool = True, part: str = "both", wrecks: str | Path | None = None) -> TrainingReport:
+             progress: bool = True, part: str = "both", wrecks: str | Path | None = None,
+             first_steps: str | Path | None = None) -> TrainingReport:
     """Train actor and supervisor from random weights on `store` (a sim store, usually augmented).
 
     `part` trains one of them only, so the two can train at once (two processes, two cores or
     machines) into the same folder; the folder is servable once both are done. `wrecks`: a store
-    whose catastrophic steps join the supervisor's vision stage on `ruin` (and nothing else)."""
+    whose catastrophic steps join the supervisor's vision stage on `ruin` (and nothing else); `first_steps`:
+    a store whose first steps join the supervisor's training samples (more scenes per goal)."""
     return _run(recipe, store, out_dir, "pretrain", recipe.actor(), recipe.supervisor() if recipe.has_supervisor
-                else None, None, stop_after, progress, part, wrecks=wrecks)
+                else None, None, stop_after, progress, part, wrecks=wrecks, first_steps=first_steps)
 
 
 def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim: str | Path | None,
@@ -155,13 +157,16 @@ def finetune(recipe: Recipe, store: str | Path, out_dir: str | Path, *, from_sim
 
 
 def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, supervisor_config, sim,
-         stop_after: int | None, progress: bool, part: str = "both", replay=None, wrecks=None) -> TrainingReport:
+         stop_after: int | None, progress: bool, part: str = "both", replay=None, wrecks=None,
+         first_steps=None) -> TrainingReport:
     if part not in PARTS:
         raise ConfigError(f"--part must be one of {PARTS}, got {part!r}")
     if wrecks is not None and (supervisor_config is None or "ruin" not in supervisor_config.vision_pretrain.targets
                                or not supervisor_config.vision_pretrain.epochs):
         raise ConfigError(f"--wrecks feeds the supervisor's vision stage on 'ruin'; recipe {recipe.name} has none "
                           "(vision_pretrain.epochs > 0, targets holding ruin: training/supervisor_help_ruin.yaml)")
+    if first_steps is not None and supervisor_config is None:
+        raise ConfigError(f"--first-steps feeds the supervisor; recipe {recipe.name} trains none")
     if part == "supervisor" and supervisor_config is None:
         raise ConfigError(f"recipe {recipe.name} trains no supervisor (supervisor_config: ''): nothing for --part supervisor")
     out = RacerCheckpoint(out_dir)
@@ -187,7 +192,7 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                 metrics["actor"], wall["actor"], wall["data"] = actor["metrics"], actor["wall_s"], data_s
         if supervisor_config is not None and _rank() == 0 and (
                 part == "supervisor" or (part == "both" and actor["step"] >= actor_config.total_steps)):
-            sup = _train_supervisor(recipe, supervisor_config, split, out, progress, wrecks)
+            sup = _train_supervisor(recipe, supervisor_config, split, out, progress, wrecks, first_steps)
             metrics["supervisor"], wall["supervisor"], wall["data"] = sup["metrics"], sup["wall_s"], data_s
             sup_counts = sup["counts"]
         # The other part may have run, or finished, in another process while this one trained (and an
@@ -205,6 +210,8 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                 "data": {"store": str(Path(store).resolve()), **split.summary(),
                          **({"replay_store": str(Path(replay).resolve())} if replay is not None else {}),
                          **({"wreck_store": str(Path(wrecks).resolve())} if wrecks is not None else {}),
+                         **({"first_step_store": str(Path(first_steps).resolve())} if first_steps is not None
+                            else {}),
                          "actor_train_samples": data.train_count, "actor_validation_samples": len(data.val_steps),
                          **sup_counts},
                 "actor_config": to_plain(actor_config),
@@ -346,7 +353,7 @@ def _policy_so_far(config: ActorConfig, actor_dir: Path, key: str, model, encode
 
 
 def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint, progress: bool,
-                      wrecks: str | Path | None = None) -> dict:
+                      wrecks: str | Path | None = None, first_steps: str | Path | None = None) -> dict:
     from racer_real.supervisor import Supervisor, train_supervisor
 
     t0 = time.perf_counter()
@@ -354,7 +361,8 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
     if not train:
         raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
                            f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
-    train = repeat_help(train, recipe.supervisor_help_repeats)
+    firsts = first_step_samples(first_steps, split, recipe) if first_steps is not None else []
+    train = repeat_help(train, recipe.supervisor_help_repeats) + firsts
     extra = wreck_samples(wrecks, split, recipe) if wrecks is not None else []
     result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress, vision_extra=extra)
     val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
@@ -367,4 +375,5 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
     atomic_write_text(out.supervisor_dir / VALIDATION_FILE, json.dumps(metrics, indent=1, default=str))
     return {"metrics": metrics, "wall_s": time.perf_counter() - t0,
             "counts": {"supervisor_train_samples": len(train), "supervisor_validation_samples": len(val),
-                       **({"supervisor_wreck_samples": len(extra)} if wrecks is not None else {})}}
+                       **({"supervisor_wreck_samples": len(extra)} if wrecks is not None else {}),
+                       **({"supervisor_first_step_samples": len(firsts)} if first_steps is not None else {})}}

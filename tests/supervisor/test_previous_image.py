@@ -1,5 +1,5 @@
 """`tiny.image_input`: the tower reads the front image, or also the step before's ("stacked"), or only the
-change from it ("change")."""
+change from it ("change"), or that change with a first step's own image ("scene_then_change")."""
 
 import dataclasses
 
@@ -18,7 +18,8 @@ from racer_real.supervisor.vision_pretrain import pretrain_vision_tower
 
 CURRENT = TinyLlavaConfig(image_size=64, patch_size=16, vision_hidden=64, vision_layers=1, text_hidden=128,
                           text_layers=2, text_intermediate=344, vocab_size=512, max_positions=512)
-INPUTS = {name: dataclasses.replace(CURRENT, image_input=name) for name in ("current", "stacked", "change")}
+INPUTS = {name: dataclasses.replace(CURRENT, image_input=name) for name in ("current", "stacked", "change",
+                                                                            "scene_then_change")}
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +43,8 @@ def test_each_sample_carries_the_step_befores_image(episodes):
     assert wrecks and all(s.previous_image is not None and s.previous_image.shape == (64, 64, 3) for s in wrecks)
 
 
-@pytest.mark.parametrize("image_input, channels", [("current", 3), ("stacked", 6), ("change", 3)])
+@pytest.mark.parametrize("image_input, channels", [("current", 3), ("stacked", 6), ("change", 3),
+                                                    ("scene_then_change", 3)])
 def test_the_tower_reads_the_frame_before_as_asked(samples, image_input, channels):
     s = next(x for x in samples if x.previous_image is not None)
     other = np.full_like(s.previous_image, 30)
@@ -57,10 +59,16 @@ def test_the_tower_reads_the_frame_before_as_asked(samples, image_input, channel
         assert enc["pixel_values"].shape[1] == channels
         with torch.no_grad():
             return built.model(**enc).logits
-    assert torch.equal(logits(None), logits(s.image))  # a first step: the image is its own before
+    scene = image_input == "scene_then_change"
+    # A first step: the image is its own before, or with "scene_then_change" shows itself (not a zero change).
+    assert torch.equal(logits(None), logits(s.image)) is not scene
     assert torch.equal(logits(s.previous_image), logits(other)) is not reads
-    if image_input == "change":
+    if image_input in ("change", "scene_then_change"):
         assert not built.tower_pixels([s.image], [s.image]).any()  # nothing moved: nothing to see
+    if scene:
+        pixels = built.tower_pixels([s.image, s.image], [None, s.previous_image])
+        assert torch.equal(pixels[0], built.tower_pixels([s.image])[0]) and pixels[0].any()
+        assert torch.equal(pixels[1], built.tower_pixels([s.image], [s.previous_image])[0])
 
 
 def test_the_change_tells_a_wreck_where_one_image_cannot(samples):

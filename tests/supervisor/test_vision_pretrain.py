@@ -103,6 +103,11 @@ def test_ruin_scores_pick_the_epoch(samples):
     ranked = {"val_ruin_recall": 0.5, "val_ruin_false": 0.0, "val_ruin_auc": 0.9}
     assert _score(ranked, epoch=1, keep_by="ruin_ranking") == 0.9 and _score(ranked, epoch=1) == 0.75
     assert _score({"val_ruin_false": 0.1}, epoch=1, keep_by="ruin_ranking") == pytest.approx(0.45)  # no wreck
+    both = {**ranked, "val_directions": 0.6}
+    assert _score(both, epoch=1, keep_by="ruin_ranking_and_directions") == pytest.approx(0.75)
+    assert _score(ranked, epoch=1, keep_by="ruin_ranking_and_directions") == 0.9  # no directions: the ranking
+    with pytest.raises(ConfigError, match="first_directions"):
+        VisionPretrainSettings(epochs=3, targets=("ruin",), keep_by="ruin_ranking_and_directions")
     assert _auc(np.array([3.0, 1.0, 2.0, 2.0]), np.array([True, False, True, False])) == pytest.approx(0.875)
     with pytest.raises(ConfigError, match="ruin_ranking"):
         VisionPretrainSettings(epochs=3, targets=("directions",), keep_by="ruin_ranking")
@@ -128,8 +133,29 @@ def test_goal_directions_read_what_the_goal_names(samples, target, learned):
     labels = _labels(none, goals=("go to the left", "go to the right"))
     loss = _loss(torch.zeros(2, parts["ruin"].stop), labels, parts)
     assert float(loss) == pytest.approx(2 * 0.6931 if target == "directions" else 0.6931, abs=1e-3)
-    with pytest.raises(ConfigError, match="one of directions and goal_directions"):
+    with pytest.raises(ConfigError, match="one of directions, goal_directions, first_directions"):
         VisionPretrainSettings(epochs=3, targets=("directions", "goal_directions"))
+
+
+def test_first_directions_learn_on_first_steps_alone(samples):
+    """A head per goal on first steps only: a later step's directions add no loss and are not scored; the
+    head needs a first step that shows the scene, which a plain change never does."""
+    goals = ("go to the left", "go to the right")
+    told = [dataclasses.replace(s, goal=goal, next_instruction=f"Move {side} a little.")
+            for s in samples if not s.ask_for_help for goal, side in zip(goals, ("left", "right"))]
+    parts = _head_parts(("first_directions",), n_goals=2)
+    first, later = next(s for s in told if s.step_index == 0), next(s for s in told if s.step_index > 0)
+    assert float(_loss(torch.zeros(1, parts["first_directions"].stop), _labels([later], goals), parts)) == 0.0
+    assert float(_loss(torch.zeros(1, parts["first_directions"].stop), _labels([first], goals), parts)) > 0.6
+    torch.manual_seed(0)
+    built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
+    settings = VisionPretrainSettings(epochs=2, batch_size=8, lr=3e-3, validation_fraction=0.34,
+                                      targets=("first_directions",))
+    result = pretrain_vision_tower(built, told, settings, progress=False)
+    assert all(0.0 <= h["val_directions"] <= 1.0 for h in result.history)
+    with pytest.raises(ConfigError, match="scene_then_change"):
+        SupervisorConfig(tiny=dataclasses.replace(SMALL, image_input="change"), vision_pretrain=settings)
+    SupervisorConfig(tiny=dataclasses.replace(SMALL, image_input="scene_then_change"), vision_pretrain=settings)
 
 
 def test_frozen_tower_survives_training_and_resume(samples, tmp_path):
