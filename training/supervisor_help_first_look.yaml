@@ -3,6 +3,9 @@
 # per goal, which way the goal's object lies (first_directions), beside the wrecks; for `train --wrecks
 # data/wrecks --first-steps data/layouts` (600 more scenes' first steps, shelf and fruit, seed 3).
 #   bash tools/supervisor_help.sh --recipe supervisor_help_first_look --wrecks --first-steps
+# Measured (docs/training.md): 52 min on the 2-core VM; held out (910) 81.1% agreement, 93.7% assessment, help on
+# 13 of 16 at 1.6% (bias 8, the rule's); calibration 84.1% / 94.6% / 20 of 28 at 2.4%; first-step scenes right:
+# 2 of 5 held out, 7 of 10 on calibration (supervisor_help_change_ranked: 3 and 4).
 name: supervisor_help_first_look
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
