@@ -5,7 +5,8 @@
 #   bash tools/supervisor_help.sh --recipe supervisor_help_first_look --wrecks --first-steps
 # Measured (docs/training.md): 52 min on the 2-core VM; held out (910) 81.1% agreement, 93.7% assessment, help on
 # 13 of 16 at 1.6% (bias 8, the rule's); calibration 84.1% / 94.6% / 20 of 28 at 2.4%; first-step scenes right:
-# 2 of 5 held out, 7 of 10 on calibration (supervisor_help_change_ranked: 3 and 4).
+# 2 of 5 held out, 7 of 10 on calibration (supervisor_help_change_ranked: 3 and 4); a second seed (train and stage
+# seed 1) held out 86.1% / 93.8% / 11 of 16 at 0.9% (bias 0: every bias calls over 3% of calibration steps).
 name: supervisor_help_first_look
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
