@@ -141,18 +141,21 @@ def test_first_directions_learn_on_first_steps_alone(samples):
     """A head per goal on first steps only: a later step's directions add no loss and are not scored; the
     head needs a first step that shows the scene, which a plain change never does."""
     goals = ("go to the left", "go to the right")
-    told = [dataclasses.replace(s, goal=goal, next_instruction=f"Move {side} a little.")
-            for s in samples if not s.ask_for_help for goal, side in zip(goals, ("left", "right"))]
+    # Each goal's first step goes its own way, its later steps the other way: scored on every step no head
+    # could be right on both, scored on first steps alone one per goal is.
+    told = [dataclasses.replace(s, goal=goal, next_instruction=f"Move {later if s.step_index else first} a little.")
+            for s in samples if not s.ask_for_help
+            for goal, first, later in zip(goals, ("left", "right"), ("right", "left"))]
     parts = _head_parts(("first_directions",), n_goals=2)
     first, later = next(s for s in told if s.step_index == 0), next(s for s in told if s.step_index > 0)
     assert float(_loss(torch.zeros(1, parts["first_directions"].stop), _labels([later], goals), parts)) == 0.0
     assert float(_loss(torch.zeros(1, parts["first_directions"].stop), _labels([first], goals), parts)) > 0.6
     torch.manual_seed(0)
     built = build_tiny_llava(SMALL, train_tokenizer(corpus(samples), vocab_size=SMALL.vocab_size))
-    settings = VisionPretrainSettings(epochs=2, batch_size=8, lr=3e-3, validation_fraction=0.34,
+    settings = VisionPretrainSettings(epochs=8, batch_size=8, lr=3e-3, validation_fraction=0.34,
                                       targets=("first_directions",))
     result = pretrain_vision_tower(built, told, settings, progress=False)
-    assert all(0.0 <= h["val_directions"] <= 1.0 for h in result.history)
+    assert max(h["val_directions"] for h in result.history) == 1.0
     with pytest.raises(ConfigError, match="scene_then_change"):
         SupervisorConfig(tiny=dataclasses.replace(SMALL, image_input="change"), vision_pretrain=settings)
     SupervisorConfig(tiny=dataclasses.replace(SMALL, image_input="scene_then_change"), vision_pretrain=settings)
