@@ -5,12 +5,16 @@
 # other scenes with both kinds of mistake in data/calib_mix (where the help bias is chosen), then one
 # supervisor recipe trained on data/aug240help and scored on both.
 #
-#   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [--wrecks] [--first-steps] [WORK_DIR]
+#   bash tools/supervisor_help.sh [--data-only] [--recipe NAME] [--wrecks [--fruit-wrecks]] [--first-steps]
+#     [WORK_DIR]
 #
 # --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
 # --wrecks: also build data/wrecks (120 demos of new scenes, two ask-for-help augmentations of them,
 # 20-38 min on a 2-core VM) and train with `--wrecks data/wrecks` into WORK/runs/NAME_wrecks (a recipe
 # with a vision stage on ruin: its tower also learns those wrecks, the language model does not see them);
+# --fruit-wrecks (with --wrecks): also build 120 demos of new pick_and_place_fruit scenes (seed 4) and two
+# ask-for-help augmentations of them, merged with data/wrecks into data/wrecks_fruit (fruit wrecks are the
+# ones no tower caught in held-out scenes: 116 before), and train with `--wrecks data/wrecks_fruit`;
 # --first-steps: also build data/layouts (300 demos of new scenes, seed 3, for each of the two tasks whose
 # first step asks where the goal's object lies: put_item_on_shelf and pick_and_place_fruit; 10 min side by
 # side) and train with `--first-steps data/layouts` (their first steps join the supervisor's samples);
@@ -21,17 +25,19 @@
 # NAME_shuffled_b0.json, held out with every sample shown another's image.
 set -euo pipefail
 main="$(cd "$(dirname "$0")/.." && pwd)"
-recipe=supervisor_help_double data_only="" wrecks="" first_steps=""
+recipe=supervisor_help_double data_only="" wrecks="" fruit_wrecks="" first_steps=""
 while [[ $# -gt 0 ]]; do
   case $1 in
     --data-only) data_only=1; shift ;;
     --recipe) recipe=$2; shift 2 ;;
     --wrecks) wrecks=1; shift ;;
+    --fruit-wrecks) fruit_wrecks=1; shift ;;
     --first-steps) first_steps=1; shift ;;
     -*) echo "unknown option $1 (see the header of $0)" >&2; exit 2 ;;
     *) break ;;
   esac
 done
+[[ -z $fruit_wrecks || -n $wrecks ]] || { echo "--fruit-wrecks adds to --wrecks: give both" >&2; exit 2; }
 [[ -e "$main/training/$recipe.yaml" ]] || { echo "no recipe $main/training/$recipe.yaml" >&2; exit 2; }
 work="$(cd "${1:-.}" && pwd)"
 cd "$work"
@@ -73,6 +79,15 @@ if [[ -n $wrecks ]]; then  # new scenes (seed 2): none of them is held out
   for store in wreck_help0 wreck_help1; do stage annotate_$store $py.annotate data/$store; done
   stage wrecks merged wrecks wreck_help0 wreck_help1
 fi
+if [[ -n $fruit_wrecks ]]; then  # new fruit scenes (seed 4): none of them is held out
+  stage fruit_wreck_demos $py.record_demo --sim --task pick_and_place_fruit --demos 120 --perturbations 0 --seed 4 \
+    --out data/fruit_wreck_demos
+  side_by_side "stage fruit_help0 $py.augment data/fruit_wreck_demos --out data/fruit_help0 --config $help_config \
+    --candidates 5 --keep 1 --no-progress" "stage fruit_help1 $py.augment data/fruit_wreck_demos \
+    --out data/fruit_help1 --config $help_config --candidates 5 --keep 1 --seed 1 --no-progress"
+  for store in fruit_help0 fruit_help1; do stage annotate_$store $py.annotate data/$store; done
+  stage wrecks_fruit merged wrecks_fruit wrecks fruit_help0 fruit_help1
+fi
 if [[ -n $first_steps ]]; then  # new scenes (seed 3), first steps wanted: none of them is held out
   side_by_side "stage layouts_shelf $py.record_demo --sim --task put_item_on_shelf --demos 300 --perturbations 0 \
     --seed 3 --out data/layouts_shelf" "stage layouts_fruit $py.record_demo --sim --task pick_and_place_fruit \
@@ -82,9 +97,10 @@ if [[ -n $first_steps ]]; then  # new scenes (seed 3), first steps wanted: none 
 fi
 [[ -z $data_only ]] || exit 0
 
-run=$recipe${wrecks:+_wrecks}${first_steps:+_first}
+run=$recipe${wrecks:+_wrecks}${fruit_wrecks:+_fruit}${first_steps:+_first}
+wreck_store=data/wrecks${fruit_wrecks:+_fruit}
 stage train_$run $py.train data/aug240help --out runs/$run --recipe "$main/training/$recipe.yaml" \
-  --part supervisor --no-progress ${wrecks:+--wrecks data/wrecks} ${first_steps:+--first-steps data/layouts}
+  --part supervisor --no-progress ${wrecks:+--wrecks $wreck_store} ${first_steps:+--first-steps data/layouts}
 biases="0 2 4 8"  # 8: a precise detector's calls stay rare well past 4 (supervisor_help_change)
 for bias in $biases; do
   stage calib_${run}_b$bias $py.training.heldout runs/$run data/calib_mix --split all --help-bias $bias \
