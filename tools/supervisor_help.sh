@@ -14,7 +14,8 @@
 # with a vision stage on ruin: its tower also learns those wrecks, the language model does not see them);
 # --fruit-wrecks (with --wrecks): also build 120 demos of new pick_and_place_fruit scenes (seed 4) and two
 # ask-for-help augmentations of them, merged with data/wrecks into data/wrecks_fruit (fruit wrecks are the
-# ones no tower caught in held-out scenes: 116 before), and train with `--wrecks data/wrecks_fruit`;
+# ones no tower caught in held-out scenes: 116 in training before, 401 with these), and train with
+# `--wrecks data/wrecks_fruit`;
 # --first-steps: also build data/layouts (300 demos of new scenes, seed 3, for each of the two tasks whose
 # first step asks where the goal's object lies: put_item_on_shelf and pick_and_place_fruit; 10 min side by
 # side) and train with `--first-steps data/layouts` (their first steps join the supervisor's samples);
