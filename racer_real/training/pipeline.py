@@ -165,6 +165,9 @@ def _run(recipe: Recipe, store, out_dir, mode: str, actor_config: ActorConfig, s
                                or not supervisor_config.vision_pretrain.epochs):
         raise ConfigError(f"--wrecks feeds the supervisor's vision stage on 'ruin'; recipe {recipe.name} has none "
                           "(vision_pretrain.epochs > 0, targets holding ruin: training/supervisor_help_ruin.yaml)")
+    if wrecks is None and recipe.supervisor_wreck_repeats and part != "actor":
+        raise ConfigError(f"recipe {recipe.name} repeats the wrecks of --wrecks STORE for the language model "
+                          f"(supervisor_wreck_repeats: {recipe.supervisor_wreck_repeats}): pass --wrecks")
     if first_steps is not None and supervisor_config is None:
         raise ConfigError(f"--first-steps feeds the supervisor; recipe {recipe.name} trains none")
     if part == "supervisor" and supervisor_config is None:
@@ -362,8 +365,8 @@ def _train_supervisor(recipe: Recipe, config, split: Split, out: RacerCheckpoint
         raise DatasetError("no supervisor samples: the episodes carry no instructions of variant "
                            f"{recipe.instruction_field!r}; run `python -m racer_real.annotate` on the store")
     firsts = first_step_samples(first_steps, split, recipe) if first_steps is not None else []
-    train = repeat_help(train, recipe.supervisor_help_repeats) + firsts
     extra = wreck_samples(wrecks, split, recipe) if wrecks is not None else []
+    train = repeat_help(train, recipe.supervisor_help_repeats) + firsts + extra * recipe.supervisor_wreck_repeats
     result = train_supervisor(config, train, out.supervisor_dir, resume=True, progress=progress, vision_extra=extra)
     val = spread(supervisor_samples(split.validation, recipe), recipe.supervisor_validation_samples)
     names = scene_object_names(split.validation)

@@ -77,6 +77,10 @@ class Recipe:
     # Each catastrophic (ask-for-help) supervisor sample this many times per epoch: they are ~2% of
     # the steps even in an ask-for-help augmented store, and a miss there ends in a wrecked scene.
     supervisor_help_repeats: int = 1
+    # Each catastrophic step of the `train --wrecks` store this many times per epoch among the language
+    # model's samples too (0: the vision tower's ruin stage alone sees them): the language model otherwise
+    # learns to ask for help from the training split's own wrecks only (152 in data/aug240help, 38 of them fruit).
+    supervisor_wreck_repeats: int = 0
     validation_fraction: float = 0.1  # share of episodes held out (at least one when > 0)
     validate_every: int = 100  # actor steps between validations (each is also a resumable checkpoint)
     validation_samples: int = 48  # actor validation samples scored each time (the first N held out)
@@ -105,8 +109,9 @@ class Recipe:
                self.recovery_repeats, self.store_repeats) < 1:
             raise ConfigError("validate_every, validation_samples, supervisor_help_repeats, far_target_repeats, "
                               "recovery_repeats and store_repeats must be >= 1")
-        if self.rewordings < 0:
-            raise ConfigError(f"rewordings must be >= 0, got {self.rewordings}")
+        if self.rewordings < 0 or self.supervisor_wreck_repeats < 0:
+            raise ConfigError(f"rewordings and supervisor_wreck_repeats must be >= 0, got {self.rewordings} and "
+                              f"{self.supervisor_wreck_repeats}")
         if self.rewordings and self.instruction_field not in REWORDABLE_FIELDS:
             raise ConfigError(f"rewordings reword the template's rich instructions: instruction_field must be one "
                               f"of {REWORDABLE_FIELDS}, got {self.instruction_field!r}")

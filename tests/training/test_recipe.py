@@ -14,7 +14,8 @@ SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_
            "finetune_rvt_dagger_control", "supervisor_help_scratch", "supervisor_help_double", "supervisor_help_scenes",
            "supervisor_help_two_seeds", "supervisor_help_vision", "supervisor_help_mismatch",
            "supervisor_help_ruin", "supervisor_help_change",
-           "supervisor_help_change_dirs", "supervisor_help_change_ranked", "supervisor_help_first_look")
+           "supervisor_help_change_dirs", "supervisor_help_change_ranked", "supervisor_help_first_look",
+           "supervisor_help_wreck_words")
 DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
@@ -150,6 +151,7 @@ def test_scratch_overrides_apply_only_to_scratch():
     ({"validation_fraction": 1.5}, "validation_fraction"),
     ({"scratch_overrides": {"actr": {}}}, "scratch_overrides"),
     ({"supervisor_help_repeats": 0}, "supervisor_help_repeats"),
+    ({"supervisor_wreck_repeats": -1}, "supervisor_wreck_repeats"),
     ({"far_target_repeats": 0}, "far_target_repeats"),
     ({"recovery_repeats": 0}, "recovery_repeats"),
     ({"far_target_m": 0.0}, "far_target_m must be > 0"),

@@ -1,5 +1,6 @@
-"""`train --wrecks STORE`: another store's catastrophic steps join the vision tower's ruin stage only,
-and a store showing held-out scenes is refused."""
+"""`train --wrecks STORE`: another store's catastrophic steps join the vision tower's ruin stage (and the
+language model's samples when the recipe's supervisor_wreck_repeats asks), and a store showing held-out
+scenes is refused."""
 
 import dataclasses
 import json
@@ -42,17 +43,32 @@ def _train(store, out, recipe, wrecks, capsys):
     return code, capsys.readouterr().err
 
 
-def test_wrecks_reach_the_vision_stage_and_not_the_language_model(store, tmp_path, capsys):
-    wrecks = _wreck_store(tmp_path / "wrecks", range(100, 104))
-    recipe = write_recipe(tmp_path / "recipes", "ruin", supervisor_overrides=RUIN_STAGE)
-    code, err = _train(store, tmp_path / "run", recipe, wrecks, capsys)
+def _trained_counts(store, tmp_path, capsys, name, **recipe_keys):
+    wrecks = _wreck_store(tmp_path / f"{name}_wrecks", range(100, 104))
+    recipe = write_recipe(tmp_path / "recipes", name, supervisor_overrides=RUIN_STAGE, **recipe_keys)
+    code, err = _train(store, tmp_path / name, recipe, wrecks, capsys)
     assert code == 0, err
-    card = json.loads((tmp_path / "run.json").read_text())
+    card = json.loads((tmp_path / f"{name}.json").read_text())
     assert card["data"]["wreck_store"] == str(wrecks.resolve()) and card["data"]["supervisor_wreck_samples"] == 4
+    vision = json.loads((tmp_path / name / "supervisor" / VISION_FILE).read_text())
+    return card["data"]["supervisor_train_samples"], vision["vision_train_images"]
+
+
+def test_wrecks_reach_the_vision_stage_and_not_the_language_model(store, tmp_path, capsys):
+    named, vision_images = _trained_counts(store, tmp_path, capsys, "ruin")
     # The training store holds no wreck: the stage's only ruined scenes are the four brought in.
-    named = card["data"]["supervisor_train_samples"]
-    vision = json.loads((tmp_path / "run" / "supervisor" / VISION_FILE).read_text())
-    assert vision["vision_train_images"] == named + 4
+    assert vision_images == named + 4
+
+
+def test_wreck_repeats_bring_the_wrecks_to_the_language_model_too(store, tmp_path, capsys):
+    alone, _ = _trained_counts(store, tmp_path, capsys, "ruin")
+    both, vision_images = _trained_counts(store, tmp_path, capsys, "ruin_told", supervisor_wreck_repeats=2)
+    assert both == alone + 2 * 4
+    assert vision_images == alone + 4  # the tower sees each wreck once, however often the language model does
+    told = write_recipe(tmp_path / "recipes", "told_alone", supervisor_overrides=RUIN_STAGE, supervisor_wreck_repeats=1)
+    code = train_cmd.main([str(store), "--out", str(tmp_path / "told_alone"), "--recipe", str(told), "--part",
+                           "supervisor", "--no-progress"])
+    assert code != 0 and "--wrecks" in capsys.readouterr().err and not (tmp_path / "told_alone").exists()
 
 
 def test_wrecks_of_held_out_scenes_or_without_a_ruin_stage_are_refused(store, tmp_path, capsys):
