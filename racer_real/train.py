@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--wrecks", type=Path, metavar="STORE",
                         help="another store (new scenes) whose catastrophic steps the supervisor's vision tower also "
                              "learns to tell apart, in a recipe with a vision stage on ruin "
-                             "(training/supervisor_help_ruin.yaml); the language model never sees them")
+                             "(training/supervisor_help_ruin.yaml); the language model sees them only where the recipe's "
+                             "supervisor_wreck_repeats asks (training/supervisor_help_wreck_words.yaml)")
     parser.add_argument("--first-steps", type=Path, metavar="STORE",
                         help="another store (new scenes, annotated) whose first steps join the supervisor's training "
                              "samples: more scenes per goal, to learn where the goal's object lies "

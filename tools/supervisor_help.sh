@@ -11,7 +11,8 @@
 # --recipe: a training/NAME.yaml (default supervisor_help_double) trained into WORK/runs/NAME;
 # --wrecks: also build data/wrecks (120 demos of new scenes, two ask-for-help augmentations of them,
 # 20-38 min on a 2-core VM) and train with `--wrecks data/wrecks` into WORK/runs/NAME_wrecks (a recipe
-# with a vision stage on ruin: its tower also learns those wrecks, the language model does not see them);
+# with a vision stage on ruin: its tower also learns those wrecks; the language model sees them only where the
+# recipe's supervisor_wreck_repeats asks, as training/supervisor_help_wreck_words.yaml does);
 # --fruit-wrecks (with --wrecks): also build 120 demos of new pick_and_place_fruit scenes (seed 4) and two
 # ask-for-help augmentations of them, merged with data/wrecks into data/wrecks_fruit (fruit wrecks are the
 # ones no tower caught in held-out scenes: 116 in training before, 401 with these), and train with

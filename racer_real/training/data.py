@@ -184,7 +184,8 @@ def _released(step: ImitatedStep, sample):
 
 
 def wreck_samples(store_path: str | Path, split: Split, recipe: Recipe) -> list:
-    """The catastrophic steps of another store (`train --wrecks`), for the vision tower's ruin stage only."""
+    """The catastrophic steps of another store (`train --wrecks`): for the vision tower's ruin stage, and the
+    language model's samples where the recipe's supervisor_wreck_repeats asks."""
     samples = _other_store_samples(store_path, split, recipe, "--wrecks", catastrophic_only=True)
     if not samples:
         raise DatasetError(f"{store_path} holds no catastrophic step of tasks {list(recipe.tasks) or 'any'}: augment "
