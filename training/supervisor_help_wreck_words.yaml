@@ -3,6 +3,9 @@
 # every run so far are fruit wrecks, and the language model learnt to ask for help from the training split's 152
 # wrecks only, 38 of them fruit (docs/training.md). For the 620 wrecks of data/wrecks_fruit:
 #   bash tools/supervisor_help.sh --recipe supervisor_help_wreck_words --wrecks --fruit-wrecks --first-steps
+# Measured (docs/training.md): 72 min on the 2-core VM; held out (910) 85.3% agreement, 93.3% assessment, help on
+# 15 of 16 at 1.8% (bias 0, the rule's: every bias calls over 3% of calibration steps); calibration (other
+# scenes) 80.3% / 93.0% / 24 of 28 at 4.5%.
 name: supervisor_help_wreck_words
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
