@@ -5,7 +5,8 @@
 #   bash tools/supervisor_help.sh --recipe supervisor_help_wreck_words --wrecks --fruit-wrecks --first-steps
 # Measured (docs/training.md): 72 min on the 2-core VM; held out (910) 85.3% agreement, 93.3% assessment, help on
 # 15 of 16 at 1.8% (bias 0, the rule's: every bias calls over 3% of calibration steps); calibration (other
-# scenes) 80.3% / 93.0% / 24 of 28 at 4.5%.
+# scenes) 80.3% / 93.0% / 24 of 28 at 4.5%; a second seed (stage and train seed 1) held out 84.7% / 91.4% / 13
+# of 16 at 2.7%, calibration 80.6% / 90.7% / 20 of 28 at 4.9%.
 name: supervisor_help_wreck_words
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
