@@ -54,24 +54,17 @@ def _trained_counts(store, tmp_path, capsys, name, **recipe_keys):
     return card["data"]["supervisor_train_samples"], vision["vision_train_images"]
 
 
-def test_wrecks_reach_the_vision_stage_and_not_the_language_model(store, tmp_path, capsys):
+def test_wrecks_reach_the_vision_stage_and_the_language_model_where_asked(store, tmp_path, capsys):
     named, vision_images = _trained_counts(store, tmp_path, capsys, "ruin")
-    # The training store holds no wreck: the stage's only ruined scenes are the four brought in.
+    # The training store holds no wreck: the stage's only ruined scenes are the four brought in, and by
+    # default the language model sees none of them.
     assert vision_images == named + 4
+    both, told_vision_images = _trained_counts(store, tmp_path, capsys, "ruin_told", supervisor_wreck_repeats=2)
+    assert both == named + 2 * 4
+    assert told_vision_images == named + 4  # the tower sees each wreck once, however often the language model does
 
 
-def test_wreck_repeats_bring_the_wrecks_to_the_language_model_too(store, tmp_path, capsys):
-    alone, _ = _trained_counts(store, tmp_path, capsys, "ruin")
-    both, vision_images = _trained_counts(store, tmp_path, capsys, "ruin_told", supervisor_wreck_repeats=2)
-    assert both == alone + 2 * 4
-    assert vision_images == alone + 4  # the tower sees each wreck once, however often the language model does
-    told = write_recipe(tmp_path / "recipes", "told_alone", supervisor_overrides=RUIN_STAGE, supervisor_wreck_repeats=1)
-    code = train_cmd.main([str(store), "--out", str(tmp_path / "told_alone"), "--recipe", str(told), "--part",
-                           "supervisor", "--no-progress"])
-    assert code != 0 and "--wrecks" in capsys.readouterr().err and not (tmp_path / "told_alone").exists()
-
-
-def test_wrecks_of_held_out_scenes_or_without_a_ruin_stage_are_refused(store, tmp_path, capsys):
+def test_wrecks_of_held_out_scenes_without_a_ruin_stage_or_missing_are_refused(store, tmp_path, capsys):
     recipe = write_recipe(tmp_path / "recipes", "ruin", supervisor_overrides=RUIN_STAGE)
     leaking = _wreck_store(tmp_path / "leaking", range(6))  # the training store's own scenes, held-out ones too
     code, err = _train(store, tmp_path / "leak", recipe, leaking, capsys)
@@ -79,6 +72,11 @@ def test_wrecks_of_held_out_scenes_or_without_a_ruin_stage_are_refused(store, tm
     plain = write_recipe(tmp_path / "recipes", "plain")
     code, err = _train(store, tmp_path / "plain", plain, _wreck_store(tmp_path / "wrecks", [100]), capsys)
     assert code != 0 and "ruin" in err and not (tmp_path / "plain").exists()
+    # A recipe that tells the language model the wrecks, with no --wrecks to tell.
+    told = write_recipe(tmp_path / "recipes", "told_alone", supervisor_overrides=RUIN_STAGE, supervisor_wreck_repeats=1)
+    code = train_cmd.main([str(store), "--out", str(tmp_path / "told_alone"), "--recipe", str(told), "--part",
+                           "supervisor", "--no-progress"])
+    assert code != 0 and "--wrecks" in capsys.readouterr().err and not (tmp_path / "told_alone").exists()
 
 
 def test_recordings_without_a_scene_seed_are_not_taken_for_held_out_scenes(tmp_path):
