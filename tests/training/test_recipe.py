@@ -15,7 +15,7 @@ SHIPPED = ("racer_tiny", "racer_paper", "finetune_tiny", "finetune_paper", "rvt_
            "supervisor_help_two_seeds", "supervisor_help_vision", "supervisor_help_mismatch",
            "supervisor_help_ruin", "supervisor_help_change",
            "supervisor_help_change_dirs", "supervisor_help_change_ranked", "supervisor_help_first_look",
-           "supervisor_help_wreck_words")
+           "supervisor_help_wreck_words", "supervisor_help_wreck_words_half")
 DAGGER = ("finetune_rvt_dagger",)  # the RVT baseline's language, and the recoveries from its own misses
 # No supervisor, the annotated instructions as given.
 ACTOR_ONLY = ("actor_only_tiny", "actor_only_continue", "actor_only_hour", "actor_two_stage_hour", "actor_crop_hour",
