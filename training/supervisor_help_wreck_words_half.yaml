@@ -7,7 +7,8 @@
 # Measured (docs/training.md, session 42), both seeds side by side at one thread each (117 min): worse than
 # supervisor_help_wreck_words on both. Held out at the rule's bias: seed 0 83.6% / 92.6% / help on 13 of 16 at
 # 2.9% (bias 2), seed 1 84.8% / 91.1% / 11 of 16 at 2.3% (bias 0); calibration seed 0 79.3% / 94.0% / 22 of 28
-# at 2.6%, seed 1 83.2% / 91.7% / 19 of 28 at 4.4%. Kept to reproduce that negative.
+# at 2.6%, seed 1 83.2% / 91.7% / 19 of 28 at 4.4%. Kept to reproduce that negative; the command above runs it
+# on two threads (torch_threads below), which gives seed 0 another tower stage than the one-thread run had.
 name: supervisor_help_wreck_words_half
 actor_config: actor_tiny.yaml
 supervisor_config: supervisor_tiny.yaml
